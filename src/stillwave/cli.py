@@ -1,0 +1,72 @@
+"""The `stillwave` command: one subcommand per stage, all reading and writing one scene folder.
+
+Each stage module owns its subcommand through a ``register(subparsers)`` function; this file
+only assembles them and turns user errors into one-line messages with a non-zero exit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import os
+import sys
+
+from . import __version__
+from .errors import StillwaveError
+
+#: Modules that contribute subcommands, in the order `--help` lists them.
+STAGE_MODULES = (
+    "stillwave.commands.scene",
+    "stillwave.segment.cli",
+    "stillwave.reflect.cli",
+    "stillwave.fit.cli",
+    "stillwave.commands.render",
+    "stillwave.viewer.cli",
+    "stillwave.commands.animate",
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="stillwave",
+        description=(
+            "Turn a still photo of a lake, river or sea into a seamless water animation "
+            "(Sugimoto et al., SIGGRAPH Asia 2022). Every stage reads and writes one scene folder."
+        ),
+        epilog="Run `stillwave COMMAND --help` for each command's options.",
+    )
+    parser.add_argument("--version", action="version", version=f"stillwave {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show full tracebacks for errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in STAGE_MODULES:
+        if importlib.util.find_spec(name) is None:
+            continue  # that stage has not been built into this copy of the program
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 1
+    try:
+        rc = args.func(args)
+        return int(rc or 0)
+    except StillwaveError as e:
+        if args.debug:
+            raise
+        print(f"stillwave {args.command}: error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print(f"stillwave {args.command}: interrupted; files already written are complete", file=sys.stderr)
+        return 130
+    except MemoryError:
+        if args.debug:
+            raise
+        print(f"stillwave {args.command}: error: out of memory; try a smaller --size or photo", file=sys.stderr)
+        return 4
+    except BrokenPipeError:  # pragma: no cover
+        os._exit(1)

@@ -1,0 +1,231 @@
+"""The scene folder: the contract between the stages (shared/docs/DESIGN.md).
+
+    DIR/scene.json      schema version, photo size, file names, parameter sets, fit summary, provenance
+    DIR/photo.png|jpg   the input, EXIF orientation applied
+    DIR/mask.png        8-bit soft water mask (255 = water), same size as the photo
+    DIR/reflection.png  reflection texture, same size as the photo
+    ...
+
+Every write is atomic, so a stage interrupted half-way never leaves a file a later stage trusts.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+from PIL import Image
+
+from . import __version__
+from .errors import InputError
+from .io import atomic_write_bytes, atomic_write_text, load_mask, load_photo, load_rgb, save_png
+from .params import Params, params_from_json, params_to_json
+
+__all__ = ["Scene", "SCHEMA", "SCHEMA_VERSION", "create_scene"]
+
+SCHEMA = "stillwave-scene"
+SCHEMA_VERSION = 1
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+@dataclass
+class Scene:
+    """A scene folder on disk. Images are read lazily; setters write through atomically."""
+
+    root: Path
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # --- opening and creating --------------------------------------------------------------
+    @classmethod
+    def open(cls, root: str | Path) -> "Scene":
+        root = Path(root)
+        f = root / "scene.json"
+        if not root.is_dir():
+            raise InputError(f"scene folder not found: {root}")
+        if not f.is_file():
+            raise InputError(f"{root} is not a scene folder (no scene.json); create one with `stillwave scene PHOTO -o {root}`")
+        try:
+            meta = json.loads(f.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise InputError(f"{f} is damaged ({e}); recreate the scene with --force") from None
+        if not isinstance(meta, dict) or meta.get("schema") != SCHEMA:
+            raise InputError(f"{f} is not a stillwave scene file")
+        if meta.get("version") != SCHEMA_VERSION:
+            raise InputError(f"{f} has schema version {meta.get('version')!r}; this program reads version {SCHEMA_VERSION}")
+        return cls(root=root, meta=meta)
+
+    @staticmethod
+    def is_scene(root: str | Path) -> bool:
+        return (Path(root) / "scene.json").is_file()
+
+    # --- metadata -------------------------------------------------------------------------
+    def save(self) -> None:
+        self.meta["updated"] = _now()
+        atomic_write_text(self.root / "scene.json", json.dumps(self.meta, indent=2) + "\n")
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of the photo."""
+        p = self.meta["photo"]
+        return int(p["width"]), int(p["height"])
+
+    def path(self, key: str) -> Path | None:
+        name = self.meta.get("files", {}).get(key)
+        return self.root / name if name else None
+
+    def has(self, key: str) -> bool:
+        p = self.path(key)
+        return p is not None and p.is_file()
+
+    def record(self, stage: str, **info: Any) -> None:
+        """Provenance: which stage ran, when, with which program version and settings."""
+        self.meta.setdefault("provenance", {})[stage] = {"version": __version__, "time": _now(), **info}
+
+    # --- images ---------------------------------------------------------------------------
+    def photo(self) -> np.ndarray:
+        """(H, W, 3) uint8 sRGB, upright."""
+        p = self.path("photo")
+        if p is None or not p.is_file():
+            raise InputError(f"scene {self.root} has no photo")
+        return load_photo(p)
+
+    def mask(self) -> np.ndarray:
+        """(H, W) uint8, 255 = water."""
+        p = self.path("mask")
+        if p is None or not p.is_file():
+            raise InputError(f"scene {self.root} has no water mask yet: run `stillwave segment {self.root}` or pass --mask")
+        w, h = self.size
+        return load_mask(p, shape=(h, w))
+
+    def reflection(self) -> np.ndarray:
+        """(H, W, 3) uint8 sRGB reflection texture."""
+        p = self.path("reflection")
+        if p is None or not p.is_file():
+            raise InputError(f"scene {self.root} has no reflection texture yet: run `stillwave reflect {self.root}`")
+        t = load_rgb(p, what="reflection texture")
+        w, h = self.size
+        if t.shape[:2] != (h, w):
+            raise InputError(f"reflection texture {p} is {t.shape[1]}x{t.shape[0]} but the photo is {w}x{h}")
+        return t
+
+    def set_mask(self, mask: np.ndarray, *, source: str = "") -> None:
+        w, h = self.size
+        if mask.shape != (h, w) or mask.dtype != np.uint8:
+            raise ValueError(f"mask must be ({h}, {w}) uint8, got {mask.shape} {mask.dtype}")
+        save_png(self.root / "mask.png", mask)
+        self.meta.setdefault("files", {})["mask"] = "mask.png"
+        self.meta["water_fraction"] = float((mask >= 128).mean())
+        if source:
+            self.record("mask", source=source)
+        self.save()
+
+    def set_reflection(self, tex: np.ndarray, *, source: str = "") -> None:
+        w, h = self.size
+        if tex.shape != (h, w, 3) or tex.dtype != np.uint8:
+            raise ValueError(f"reflection must be ({h}, {w}, 3) uint8, got {tex.shape} {tex.dtype}")
+        save_png(self.root / "reflection.png", tex)
+        self.meta.setdefault("files", {})["reflection"] = "reflection.png"
+        if source:
+            self.record("reflection", source=source)
+        self.save()
+
+    # --- parameters -----------------------------------------------------------------------
+    def params(self) -> list[Params]:
+        obj = self.meta.get("params")
+        if not obj:
+            return []
+        return params_from_json(obj, where=f"{self.root / 'scene.json'} params")
+
+    def set_params(self, ps: Params | Sequence[Params], *, source: str = "") -> None:
+        self.meta["params"] = params_to_json(ps)
+        if source:
+            self.record("params", source=source)
+        self.save()
+
+
+def create_scene(
+    photo_path: str | Path,
+    out: str | Path,
+    *,
+    mask_path: str | Path | None = None,
+    reflection_path: str | Path | None = None,
+    params_path: str | Path | None = None,
+    force: bool = False,
+) -> Scene:
+    """Create a scene folder from files. Everything is validated before anything is written."""
+    from .params import load_params_file
+
+    out = Path(out)
+    photo_path = Path(photo_path)
+    photo = load_photo(photo_path)
+    h, w = photo.shape[:2]
+    mask = load_mask(mask_path, shape=(h, w)) if mask_path else None
+    refl = load_rgb(reflection_path, what="reflection texture") if reflection_path else None
+    if refl is not None and refl.shape[:2] != (h, w):
+        raise InputError(f"reflection texture {reflection_path} is {refl.shape[1]}x{refl.shape[0]} but the photo is {w}x{h}")
+    params = load_params_file(str(params_path)) if params_path else None
+
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output {out} exists and is not a folder")
+    if Scene.is_scene(out) and not force:
+        raise InputError(f"{out} already holds a scene; pass --force to replace it")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise InputError(f"cannot create output folder {out}: {e.strerror}") from None
+
+    # A JPEG that needs no rotation is kept byte for byte; anything else becomes a PNG.
+    with Image.open(photo_path) as im:
+        fmt = im.format
+        orientation = im.getexif().get(0x0112, 1) if hasattr(im, "getexif") else 1
+        mode = im.mode
+    if fmt == "JPEG" and orientation in (1, None) and mode == "RGB":
+        photo_name = "photo.jpg"
+        atomic_write_bytes(out / photo_name, photo_path.read_bytes())
+    else:
+        photo_name = "photo.png"
+        save_png(out / photo_name, photo, compress_level=1)
+    for stale in ("photo.jpg", "photo.png"):
+        if stale != photo_name and (out / stale).exists():
+            (out / stale).unlink()
+
+    scene = Scene(
+        root=out,
+        meta={
+            "schema": SCHEMA,
+            "version": SCHEMA_VERSION,
+            "created": _now(),
+            "photo": {"width": w, "height": h, "source": str(photo_path), "sha256": _sha256(out / photo_name)},
+            "files": {"photo": photo_name},
+        },
+    )
+    scene.record("scene", photo=str(photo_path))
+    if mask is not None:
+        scene.set_mask(mask, source=f"file:{mask_path}")
+    if refl is not None:
+        scene.set_reflection(refl, source=f"file:{reflection_path}")
+    if params is not None:
+        scene.set_params(params, source=f"file:{params_path}")
+    scene.save()
+    return scene
+
+
+def copy_into(scene: Scene, src: Path, name: str) -> None:  # pragma: no cover - helper for stages
+    shutil.copyfile(src, scene.root / name)
