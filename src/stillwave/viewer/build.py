@@ -1,0 +1,227 @@
+"""Assemble the viewer page: template + JS + GLSL chunks + the scene's data, all inlined.
+
+Everything the page needs travels inside the one HTML file (file:// forbids sibling files in
+texImage2D): the photo and reflection textures as PNG data: URIs, the mask as raw bytes and the
+wall-proxy boundary map and the seeded wave normals as base64 float32. The parameter sliders
+are generated from :data:`stillwave.params.PARAM_SPECS` (names, ranges, defaults, units), so
+the viewer declares no default of its own.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+from PIL import Image
+
+from ..errors import InputError
+from ..params import GEOMETRY_NAMES, PARAM_SPECS, Params, params_to_json
+
+__all__ = ["ViewerSettings", "build_viewer_html", "build_viewer_from_scene", "param_specs_js", "viewer_data"]
+
+#: JS files in the order they are inlined (each defines one global).
+JS_FILES = ("spectrum.js", "gl.js", "app.js")
+#: GLSL chunk modules (glsl/*.glsl.js), each adding entries to SW_GLSL.
+GLSL_FILES = (
+    "common.glsl.js",
+    "ocean.glsl.js",
+    "surface.glsl.js",
+    "reflection.glsl.js",
+    "shading.glsl.js",
+    "balls.glsl.js",
+    "water.glsl.js",
+)
+
+
+@dataclass(frozen=True)
+class ViewerSettings:
+    """The renderer settings the page uses; the same names and defaults as stillwave.render's."""
+
+    grid: int = 512
+    """FFT grid per side (power of two, 16..1024)."""
+    spectrum: str = "elfouhaily"
+    """'elfouhaily' or 'phillips'."""
+    seed: int = 0
+    """wave phase seed."""
+    loop_seconds: float = 8.0
+    """the animation's period T in seconds."""
+    march_steps: int = 32
+    """steps of the reflection march (the full march and the precompute)."""
+    fresnel: str = "dielectric"
+    """'dielectric' (exact, n = 1.333) or 'schlick' (F0 = 0.02)."""
+    mode: str = "precomputed"
+    """'precomputed' (supplemental optimisation) or 'full' (per-pixel march, the reference)."""
+
+    def validate(self) -> None:
+        if self.grid < 16 or self.grid > 1024 or self.grid & (self.grid - 1):
+            raise InputError(f"--grid {self.grid}: must be a power of two between 16 and 1024")
+        if self.spectrum not in ("elfouhaily", "phillips"):
+            raise InputError(f"--spectrum {self.spectrum!r}: choose elfouhaily or phillips")
+        if self.fresnel not in ("dielectric", "schlick"):
+            raise InputError(f"--fresnel {self.fresnel!r}: choose dielectric or schlick")
+        if self.mode not in ("precomputed", "full"):
+            raise InputError(f"--mode {self.mode!r}: choose precomputed or full")
+        if not (self.loop_seconds > 0):
+            raise InputError("--loop-seconds must be positive")
+        if not (1 <= self.march_steps <= 512):
+            raise InputError(f"--march-steps {self.march_steps}: must be between 1 and 512")
+
+
+def _pkg_text(name: str) -> str:
+    return resources.files("stillwave.viewer").joinpath(name).read_text(encoding="utf-8")
+
+
+def param_specs_js() -> list[dict]:
+    """The slider definitions, generated from PARAM_SPECS (the only place defaults live)."""
+    return [
+        {
+            "name": s.name,
+            "default": s.default,
+            "lo": s.lo,
+            "hi": s.hi,
+            "unit": s.unit,
+            "doc": s.doc,
+            "group": s.group,
+            "geometry": s.name in GEOMETRY_NAMES,
+        }
+        for s in PARAM_SPECS
+    ]
+
+
+def _png_data_uri(img: np.ndarray) -> str:
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(img)).save(buf, format="PNG", compress_level=6)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def _b64(a: np.ndarray) -> str:
+    return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+
+
+def _check_images(photo: np.ndarray, mask: np.ndarray, reflection: np.ndarray, what: str) -> None:
+    if photo.ndim != 3 or photo.shape[2] != 3 or photo.dtype != np.uint8:
+        raise InputError(f"{what}: photo must be (H, W, 3) uint8, got {photo.shape} {photo.dtype}")
+    h, w = photo.shape[:2]
+    if mask.shape != (h, w) or mask.dtype != np.uint8:
+        raise InputError(f"{what}: mask must be ({h}, {w}) uint8, got {mask.shape} {mask.dtype}")
+    if reflection.shape != (h, w, 3) or reflection.dtype != np.uint8:
+        raise InputError(f"{what}: reflection must be ({h}, {w}, 3) uint8, got {reflection.shape} {reflection.dtype}")
+
+
+def viewer_data(
+    photos: Sequence[np.ndarray],
+    mask: np.ndarray,
+    reflections: Sequence[np.ndarray],
+    params: Sequence[Params],
+    settings: ViewerSettings,
+    *,
+    title: str = "stillwave",
+) -> dict:
+    """The JSON object the page reads (everything but the code)."""
+    from ..render.camera import boundary_map
+    from ..render.ocean import gaussian_noise
+
+    settings.validate()
+    if not photos or len(photos) != len(reflections):
+        raise InputError("viewer: need as many photos as reflection textures (at least one)")
+    for i, (ph, rf) in enumerate(zip(photos, reflections)):
+        _check_images(ph, mask, rf, f"viewer image set {i}")
+    params = list(params) or [Params()]
+    h, w = mask.shape
+    noise = np.asarray(gaussian_noise(settings.grid, settings.seed), dtype=np.float32)  # (grid, grid, 2)
+    return {
+        "title": title,
+        "specs": param_specs_js(),
+        "sets": [p.to_dict() for p in params],
+        "settings": {
+            "grid": settings.grid,
+            "spectrum": settings.spectrum,
+            "seed": settings.seed,
+            "loop_seconds": settings.loop_seconds,
+            "march_steps": settings.march_steps,
+            "fresnel": settings.fresnel,
+            "mode": settings.mode,
+        },
+        "width": w,
+        "height": h,
+        "photos": [_png_data_uri(p) for p in photos],
+        "reflections": [_png_data_uri(r) for r in reflections],
+        "mask": _b64(mask.astype(np.uint8)),
+        "boundary": _b64(boundary_map(mask).astype(np.float32)),
+        "noise": _b64(noise),
+        "export_format": params_to_json(params[0])["format"],
+    }
+
+
+def _script_json(obj: dict) -> str:
+    # safe inside <script type="application/json">: no "</" sequences
+    return json.dumps(obj, separators=(",", ":")).replace("</", "<\\/")
+
+
+def build_viewer_html(
+    photos: Sequence[np.ndarray] | np.ndarray,
+    mask: np.ndarray,
+    reflections: Sequence[np.ndarray] | np.ndarray,
+    params: Sequence[Params] | Params | None = None,
+    settings: ViewerSettings | None = None,
+    *,
+    title: str = "stillwave",
+) -> str:
+    """The whole page as one string. ``photos``/``reflections`` may be single arrays or lists
+    (one per parameter set, for the time-lapse)."""
+    if isinstance(photos, np.ndarray):
+        photos = [photos]
+    if isinstance(reflections, np.ndarray):
+        reflections = [reflections]
+    if isinstance(params, Params):
+        params = [params]
+    data = viewer_data(photos, mask, reflections, params or [], settings or ViewerSettings(), title=title)
+    template = _pkg_text("template.html")
+    glsl = "\n".join(_pkg_text(f"glsl/{n}") for n in GLSL_FILES)
+    js = "\n".join(_pkg_text(n) for n in JS_FILES)
+    html = template.replace("/*@TITLE@*/", _html_escape(title))
+    html = html.replace("/*@DATA@*/", _script_json(data))
+    html = html.replace("/*@CODE@*/", (glsl + "\n" + js).replace("</script", "<\\/script"))
+    return html
+
+
+def _html_escape(s: str) -> str:
+    return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+_TL_KEY = re.compile(r"^(photo|reflection)\.(\d+)$")
+
+
+def build_viewer_from_scene(scene_dir: str | Path, settings: ViewerSettings | None = None) -> str:
+    """The page for a scene folder. Several parameter sets (time-lapse) may come with their own
+    photo and reflection textures, named in scene.json's files as "photo.1", "reflection.1", ...
+    (set 0 uses "photo" and "reflection"); a set without its own textures uses set 0's."""
+    from ..io import load_photo, load_rgb
+    from ..scene import Scene
+
+    scene = Scene.open(scene_dir)
+    photo = scene.photo()
+    mask = scene.mask()
+    refl = scene.reflection()
+    params = scene.params()
+    photos, refls = [photo], [refl]
+    files = scene.meta.get("files", {})
+    for i in range(1, len(params)):
+        ph, rf = photo, refl
+        if files.get(f"photo.{i}"):
+            ph = load_photo(scene.root / files[f"photo.{i}"])
+        if files.get(f"reflection.{i}"):
+            rf = load_rgb(scene.root / files[f"reflection.{i}"], what=f"reflection texture {i}")
+        for a, what in ((ph, "photo"), (rf, "reflection")):
+            if a.shape != photo.shape:
+                raise InputError(f"scene {scene.root}: {what}.{i} is {a.shape[1]}x{a.shape[0]}, the photo {photo.shape[1]}x{photo.shape[0]}")
+        photos.append(ph)
+        refls.append(rf)
+    return build_viewer_html(photos, mask, refls, params, settings, title=f"stillwave: {Path(scene.root).resolve().name}")

@@ -1,0 +1,99 @@
+"""`stillwave view DIR -o viewer.html` and `stillwave view DIR --serve`."""
+
+from __future__ import annotations
+
+import argparse
+import http.server
+import sys
+import threading
+from pathlib import Path
+
+from ..errors import InputError
+from .build import ViewerSettings, build_viewer_from_scene
+
+#: --serve binds this address only: the page is never exposed beyond this machine.
+SERVE_HOST = "127.0.0.1"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "view",
+        help="write the real-time WebGL2 viewer (one self-contained HTML file) or serve it locally",
+        description=(
+            "Write one self-contained HTML page (WebGL2, no network access, opens from file://) that "
+            "animates the scene's water in real time with the offline renderer's shading, with a slider "
+            "for every parameter, JSON export, screenshots, beach balls and the time-lapse of several "
+            "parameter sets. With --serve, serve it on 127.0.0.1 instead (nothing else is opened)."
+        ),
+    )
+    p.add_argument("scene", metavar="DIR", help="scene folder with photo, mask, reflection texture (and parameters)")
+    p.add_argument("-o", "--output", metavar="HTML", help="output file (default: DIR/viewer.html)")
+    p.add_argument("--serve", action="store_true", help="serve the page on 127.0.0.1 instead of writing it (Ctrl-C stops)")
+    p.add_argument("--port", type=int, default=8000, help="port for --serve (default 8000; 0 picks a free one)")
+    d = ViewerSettings()
+    p.add_argument("--grid", type=int, default=d.grid, help=f"FFT grid per side, power of two (default {d.grid})")
+    p.add_argument("--spectrum", choices=("elfouhaily", "phillips"), default=d.spectrum, help="wave spectrum")
+    p.add_argument("--seed", type=int, default=d.seed, help="wave phase seed (default 0)")
+    p.add_argument("--loop-seconds", type=float, default=d.loop_seconds, help="loop period T in seconds (default 8)")
+    p.add_argument("--march-steps", type=int, default=d.march_steps, help="reflection march steps (default 32)")
+    p.add_argument("--fresnel", choices=("dielectric", "schlick"), default=d.fresnel, help="Fresnel term")
+    p.add_argument("--mode", choices=("precomputed", "full"), default=d.mode,
+                   help="reflection: precomputed collisions (supplemental optimisation) or the full per-pixel march")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    settings = ViewerSettings(
+        grid=args.grid, spectrum=args.spectrum, seed=args.seed, loop_seconds=args.loop_seconds,
+        march_steps=args.march_steps, fresnel=args.fresnel, mode=args.mode,
+    )
+    settings.validate()
+    html = build_viewer_from_scene(args.scene, settings)
+    if args.serve:
+        if args.output:
+            raise InputError("--serve and -o are exclusive: --serve writes nothing")
+        return serve(html.encode("utf-8"), args.port)
+    from ..io import atomic_write_text
+
+    out = Path(args.output) if args.output else Path(args.scene) / "viewer.html"
+    atomic_write_text(out, html)
+    print(f"wrote {out} ({len(html) / 1e6:.1f} MB); open it in a browser with WebGL2")
+    return 0
+
+
+def make_server(body: bytes, port: int) -> http.server.ThreadingHTTPServer:
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def do_GET(self) -> None:  # noqa: N802
+            if self.path.split("?")[0] not in ("/", "/viewer.html"):
+                self.send_error(404)
+                return
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html; charset=utf-8")
+            self.send_header("Content-Length", str(len(body)))
+            self.send_header("Cache-Control", "no-store")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def log_message(self, fmt: str, *a: object) -> None:
+            pass
+
+    try:
+        return http.server.ThreadingHTTPServer((SERVE_HOST, port), Handler)
+    except OSError as e:
+        raise InputError(f"cannot serve on {SERVE_HOST}:{port}: {e.strerror or e}; try --port 0") from None
+
+
+def serve(body: bytes, port: int) -> int:
+    srv = make_server(body, port)
+    host, port = srv.server_address[:2]
+    print(f"serving the viewer at http://{host}:{port}/ (Ctrl-C stops)", flush=True)
+    t = threading.Thread(target=srv.serve_forever, daemon=True)
+    t.start()
+    try:
+        t.join()
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
+    finally:
+        srv.shutdown()
+        srv.server_close()
+    return 0

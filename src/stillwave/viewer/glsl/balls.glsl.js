@@ -1,0 +1,49 @@
+/* Objects on the water (paper §6 "Applications", Fig. 9a): beach balls riding the waves,
+ * found by the camera, reflection and refraction rays, shaded with the scene's SH light. */
+"use strict";
+SW_GLSL.balls = /* glsl */ `
+const int MAX_BALLS = 8;
+const float BALL_FLOAT = 0.5;        // the centre floats this many radii above the local surface
+const float BALL_GORES = 6.0;        // coloured / white panels of a beach ball
+const float BALL_CAP = 0.92;         // |n.y| above this: the white caps
+const float UNDERWATER_LENGTH = 1.5; // m: refracted light from a submerged ball fades over this
+uniform int uBallCount;
+uniform vec4 uBalls[MAX_BALLS];      // anchor x, anchor z (water plane), radius, unused
+uniform vec3 uBallColor[MAX_BALLS];
+
+// the ball's centre at this time: carried by the surface displacement, floating on eta
+vec3 ballCentre(int i) {
+  vec4 a; float b;
+  vec2 anchor = uBalls[i].xy;
+  sampleSurface(anchor, 0.0, a, b);
+  return vec3(anchor.x + uLambda * a.x, a.y + BALL_FLOAT * uBalls[i].z, anchor.y + uLambda * a.z);
+}
+// nearest hit of the ray o + t d (t > tmin) with any ball: t (or -1), ball index, centre
+float hitBalls(vec3 o, vec3 d, float tmin, out int which, out vec3 centre) {
+  float best = -1.0;
+  which = -1;
+  centre = vec3(0.0);
+  for (int i = 0; i < MAX_BALLS; i++) {
+    if (i >= uBallCount) break;
+    vec3 c = ballCentre(i);
+    float rad = uBalls[i].z;
+    vec3 oc = o - c;
+    float bq = dot(oc, d);
+    float cq = dot(oc, oc) - rad * rad;
+    float disc = bq * bq - cq;
+    if (disc < 0.0) continue;
+    float sq = sqrt(disc);
+    float t = -bq - sq;
+    if (t <= tmin) t = -bq + sq;
+    if (t > tmin && (best < 0.0 || t < best)) { best = t; which = i; centre = c; }
+  }
+  return best;
+}
+vec3 ballShade(int i, vec3 centre, vec3 pos) {
+  vec3 n = normalize(pos - centre);
+  float gore = floor((atan(n.z, n.x) + PI) / (2.0 * PI) * BALL_GORES);
+  bool white = mod(gore, 2.0) > 0.5 || abs(n.y) > BALL_CAP;
+  vec3 albedo = white ? vec3(0.92) : uBallColor[i];
+  return clamp(albedo * shDiffuse(n), 0.0, 1.0);
+}
+`;

@@ -1,0 +1,90 @@
+/* The frame: water over the photo (paper §5; stillwave.render.kernel.shade_frames), with the
+ * reflection from the full march (reference) or the precomputed collisions (supplemental
+ * "Rendering optimizations"), beach balls (paper §6, Fig. 9a) and the time-lapse blend of
+ * textures (paper §6, Fig. 9b). Assembled from the chunks above. */
+"use strict";
+SW_GLSL.water = /* glsl */ `
+uniform sampler2D uPhoto0;
+uniform sampler2D uPhoto1;
+uniform sampler2D uRefl0;
+uniform sampler2D uRefl1;
+uniform float uBlend;      // time-lapse: weight of set 1's textures
+uniform int uMode;         // 0: full march, 1: precomputed collisions
+uniform float uPix;        // angular size of one output pixel (tangent units)
+out vec4 outColor;
+
+vec3 photoAt(vec2 uv) { return mix(texture(uPhoto0, uv).rgb, texture(uPhoto1, uv).rgb, uBlend); }
+vec3 reflAt(vec2 uv) { return mix(texture(uRefl0, uv).rgb, texture(uRefl1, uv).rgb, uBlend); }
+
+void main() {
+  ivec2 pix = ivec2(int(gl_FragCoord.x), int(uOutSize.y) - 1 - int(gl_FragCoord.y));
+  vec2 uv = pixelUV(vec2(pix) + 0.5);
+  vec3 ph = photoAt(uv);
+  float alpha = texture(uMask, uv).x;
+  vec3 d = camRay(uv);
+  vec3 eye = vec3(0.0, uCamH, 0.0);
+  float t0 = d.y < -1e-4 ? uCamH / -d.y : 1e30;
+
+  // a ball seen directly, above the water line
+  int bi = -1; vec3 bc; float tb = -1.0;
+  if (uBallCount > 0) {
+    tb = hitBalls(eye, d, 0.0, bi, bc);
+    if (tb > 0.0 && eye.y + tb * d.y < bc.y - BALL_FLOAT * uBalls[bi].z) tb = -1.0;
+  }
+  if (alpha <= 0.0 || t0 > MAX_DISTANCE) {
+    outColor = vec4(tb > 0.0 ? ballShade(bi, bc, eye + tb * d) : ph, 1.0);
+    return;
+  }
+  float fade = (-d.y - 1e-4) / HORIZON_FADE;
+  if (fade < 1.0) alpha *= fade;
+  float lod = footprintLod(t0, uPix, d.y);
+  vec3 p; vec2 slope;
+  intersectSurface(d, t0, lod, p, slope);
+  if (tb > 0.0 && tb < length(p - eye)) {
+    outColor = vec4(ballShade(bi, bc, eye + tb * d), 1.0);
+    return;
+  }
+  vec3 n = vec3(-slope.x, 1.0, -slope.y) / sqrt(slope.x * slope.x + 1.0 + slope.y * slope.y);
+  float cosi = -dot(d, n);
+  if (cosi < 0.0) cosi = -cosi;  // a facet facing away: use its mirror
+  vec3 r = d + 2.0 * cosi * n;
+  r.y = max(r.y, MIN_REFLECT_Y);
+  r = normalize(r);
+  float fr = fresnelTerm(cosi);
+
+  vec3 tcol;
+  if (uMode == 1) {
+    vec2 uvA, uvB; float wB;
+    reflectPrecomputed(pix, p, r, uvA, uvB, wB);
+    tcol = mix(reflAt(uvA), reflAt(uvB), wB);
+  } else {
+    tcol = reflAt(reflectFullMarch(p, r));
+  }
+  vec3 refl = REFLECT_TEXTURE_WEIGHT * tcol + (1.0 - REFLECT_TEXTURE_WEIGHT) * shRadiance(r);
+  vec3 oc = uOC;
+  if (uBallCount > 0) {
+    int ri; vec3 rc;
+    float tr = hitBalls(p, r, 1e-3, ri, rc);
+    if (tr > 0.0) refl = ballShade(ri, rc, p + tr * r);   // the ball in the reflection
+    vec3 rt = refract(d, n, 1.0 / WATER_IOR);
+    int ui; vec3 uc;
+    float tu = hitBalls(p, rt, 1e-3, ui, uc);            // and seen through the water
+    if (tu > 0.0) oc = mix(oc, ballShade(ui, uc, p + tu * rt), exp(-tu / UNDERWATER_LENGTH));
+  }
+  vec3 col = clamp(refl * (fr + (1.0 - fr) * oc), 0.0, 1.0);
+  outColor = vec4(alpha * col + (1.0 - alpha) * ph, 1.0);
+}
+`;
+// shader sources, assembled from the chunks (STYLE.md: one chunk per technique)
+SW_GLSL.programs = {
+  phase: ["header", "constants", "phase"],
+  fft: ["header", "constants", "fft"],
+  fields: ["header", "constants", "fields"],
+  downsample: ["header", "downsample"],
+  precompute: ["header", "constants", "camera", "walls", "precomputeCommon", "precompute"],
+  water: ["header", "constants", "camera", "surface", "walls", "precomputeCommon", "reflectPrecomputed",
+          "shading", "balls", "water"],
+};
+SW_GLSL.source = function (name) {
+  return SW_GLSL.programs[name].map((k) => SW_GLSL[k]).join("\n");
+};
