@@ -34,6 +34,9 @@ __all__ = [
 
 #: The largest photo accepted, in pixels (16000 x 9000 fits; 8K and most stitched panoramas do).
 MAX_PIXELS = 16384 * 10240
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
 #: The smallest side accepted: below this there is nothing to animate.
 MIN_SIDE = 16
 
@@ -57,6 +60,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
         raise InputError(f"cannot write to {parent}: {e.strerror}") from None
     os.close(fd)
     tmp_path = Path(tmp)
+    os.chmod(tmp_path, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
     try:
         yield tmp_path
         os.replace(tmp_path, path)

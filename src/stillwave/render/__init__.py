@@ -1,0 +1,254 @@
+"""The offline water renderer (paper §5): spectrum -> surface (FFT) -> camera rays -> reflection
+march -> shading -> composite. Conventions and API: docs/RENDERER.md.
+
+    images = SceneImages.from_arrays(photo, mask, reflection)
+    frame = render_frame(images, params, t, size=(w, h))
+    frames = render_batch(images, [p1, p2, ...], t, size=(256, 256), window=crop)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ..params import Params
+from .camera import Camera, boundary_map, water_distance
+from .kernel import FRESNEL_MODES, N_COMPONENTS, shade_frames
+from .ocean import SurfacePyramid, _fields_and_mips_batch, ocean_fields, packed_spectra_batch, pyramid_layout
+from .spectrum import SPECTRA
+
+__all__ = [
+    "SceneImages",
+    "RenderSettings",
+    "Components",
+    "render_frame",
+    "render_batch",
+    "render_components",
+    "Camera",
+    "SurfacePyramid",
+]
+
+FULL_WINDOW = (0.0, 0.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """How to render (not what): none of these is a parameter of the scene."""
+
+    grid: int = 512
+    """FFT grid per side (power of two). 256 is plenty for 256x256 search frames."""
+    spectrum: str = "elfouhaily"
+    """'elfouhaily' (the authors' demo) or 'phillips' (Tessendorf 2001)."""
+    seed: int = 0
+    """Seed of the wave phases."""
+    loop_seconds: float = 8.0
+    """Period T of the exact loop: every angular frequency is a multiple of 2*pi/T."""
+    march_steps: int = 32
+    """Screen-space steps of the reflection march."""
+    fresnel: str = "dielectric"
+    """'dielectric' (exact, n = 1.333) or 'schlick' (F0 = 0.02, the demo's)."""
+    lod_bias: float = 0.0
+    """Added to each pixel's mip level; > 0 smooths the water further."""
+    amplitude: float = 1.0
+    """Scale of the wave heights; 0 gives a flat mirror (for tests and stills of calm water)."""
+
+    def __post_init__(self) -> None:
+        if self.grid < 8 or self.grid & (self.grid - 1):
+            raise ValueError(f"grid must be a power of two >= 8, got {self.grid}")
+        if self.spectrum not in SPECTRA:
+            raise ValueError(f"spectrum must be one of {sorted(SPECTRA)}, got {self.spectrum!r}")
+        if self.fresnel not in FRESNEL_MODES:
+            raise ValueError(f"fresnel must be one of {sorted(FRESNEL_MODES)}, got {self.fresnel!r}")
+        if not self.loop_seconds > 0:
+            raise ValueError("loop_seconds must be positive")
+        if not self.amplitude >= 0:
+            raise ValueError("amplitude must be >= 0")
+        if self.march_steps < 1:
+            raise ValueError("march_steps must be at least 1")
+
+
+@dataclass(frozen=True)
+class SceneImages:
+    """The full frame's images, all the same size (any resolution; aspect = W / H is the camera's).
+
+    photo:      (H, W, 3) uint8 sRGB
+    mask:       (H, W) uint8, 255 = water (the water layer's opacity)
+    reflection: (H, W, 3) uint8 sRGB reflection texture
+    boundary:   (H, W) float32 wall-proxy footing map (see camera.boundary_map)
+    water_dist: (H, W) float32 distance in pixels from each water pixel to the nearest non-water
+                one (0 on non-water), so the reflection march can skip open water exactly
+    """
+
+    photo: np.ndarray
+    mask: np.ndarray
+    reflection: np.ndarray
+    boundary: np.ndarray = field(repr=False)
+    water_dist: np.ndarray = field(repr=False)
+
+    @classmethod
+    def from_arrays(cls, photo: np.ndarray, mask: np.ndarray, reflection: np.ndarray | None = None) -> "SceneImages":
+        photo = _check_rgb(photo, "photo")
+        if mask.ndim != 2 or mask.dtype != np.uint8:
+            raise ValueError(f"mask must be (H, W) uint8, got {mask.shape} {mask.dtype}")
+        if mask.shape != photo.shape[:2]:
+            raise ValueError(f"mask is {mask.shape[::-1]} but the photo is {photo.shape[1::-1]}")
+        refl = photo if reflection is None else _check_rgb(reflection, "reflection")
+        if refl.shape != photo.shape:
+            raise ValueError(f"reflection is {refl.shape[1::-1]} but the photo is {photo.shape[1::-1]}")
+        mask = np.ascontiguousarray(mask)
+        return cls(photo=photo, mask=mask, reflection=refl, boundary=boundary_map(mask), water_dist=water_distance(mask))
+
+    @property
+    def aspect(self) -> float:
+        return self.photo.shape[1] / self.photo.shape[0]
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.photo.shape[1], self.photo.shape[0]
+
+    def resized(self, width: int, height: int) -> "SceneImages":
+        """The same frame at another resolution (area filter for shrinking)."""
+        import cv2
+
+        if (width, height) == self.size:
+            return self
+        interp = cv2.INTER_AREA if width < self.size[0] else cv2.INTER_LINEAR
+        photo = cv2.resize(self.photo, (width, height), interpolation=interp)
+        mask = cv2.resize(self.mask, (width, height), interpolation=interp)
+        refl = cv2.resize(self.reflection, (width, height), interpolation=interp)
+        return SceneImages.from_arrays(photo, mask, refl)
+
+
+def _check_rgb(a: np.ndarray, what: str) -> np.ndarray:
+    if a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8:
+        raise ValueError(f"{what} must be (H, W, 3) uint8, got {a.shape} {a.dtype}")
+    return np.ascontiguousarray(a)
+
+
+@dataclass(frozen=True)
+class Components:
+    """Per-pixel shading inputs, so that the colours can be solved linearly (all float32).
+
+    tex (h, w, 3) texture sample T in [0, 1]; sh_basis (h, w, 4) Y00, Y1(z), Y1(x), Y1(y) at r;
+    fresnel (h, w) F; alpha (h, w) water opacity; photo (h, w, 3) in [0, 1].
+    Image = alpha * clip((0.8 T + 0.2 sh_basis . sh) * (F + (1 - F) oc)) + (1 - alpha) * photo.
+    """
+
+    tex: np.ndarray
+    sh_basis: np.ndarray
+    fresnel: np.ndarray
+    alpha: np.ndarray
+    photo: np.ndarray
+
+    def shade(self, params: Params) -> np.ndarray:
+        """(h, w, 3) float32 image in [0, 1] for these components and the colours of ``params``."""
+        sh = params.sh.astype(np.float32)
+        oc = params.water_color.astype(np.float32)
+        refl = 0.8 * self.tex + 0.2 * (self.sh_basis @ sh)
+        f = self.fresnel[..., None]
+        col = np.clip(refl * (f + (1.0 - f) * oc), 0.0, 1.0)
+        a = self.alpha[..., None]
+        return a * col + (1.0 - a) * self.photo
+
+
+def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: SceneImages, settings: RenderSettings):
+    b = len(params_list)
+    times = np.broadcast_to(np.asarray(t, dtype=np.float64), (b,))
+    grid = settings.grid
+    nlev, offsets, total = pyramid_layout(grid)
+    # identical wave states (wind, patch, time) share one FFT; choppiness only changes the pyramid
+    states = [(p.patch_size, p.windspeed, p.winddir, float(times[i])) for i, p in enumerate(params_list)]
+    uniq = list(dict.fromkeys(states))
+    index = {s: i for i, s in enumerate(uniq)}
+    sp = packed_spectra_batch(grid, uniq, settings.spectrum, settings.seed, settings.loop_seconds)
+    if settings.amplitude != 1.0:
+        sp *= np.float32(settings.amplitude)
+    fields = ocean_fields(sp, workers=-1)
+    keys = np.array([index[s] for s in states], dtype=np.int64)
+    lams = np.array([p.choppiness for p in params_list], dtype=np.float64)
+    pyr = np.empty((b, total), dtype=np.float32)
+    _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, pyr)
+    cams = np.stack([Camera.from_params(p, images.aspect).packed() for p in params_list])
+    patches = np.array([p.patch_size for p in params_list], dtype=np.float64)
+    shc = np.stack([p.sh for p in params_list])
+    ocs = np.stack([p.water_color for p in params_list])
+    return cams, pyr, offsets, nlev, patches, lams, shc, ocs
+
+
+def _window(window: Sequence[float]) -> np.ndarray:
+    w = np.asarray(window, dtype=np.float64)
+    if w.shape != (4,) or not (w[2] > w[0] and w[3] > w[1]):
+        raise ValueError(f"window must be (x0, y0, x1, y1) with x1 > x0 and y1 > y0, got {window}")
+    return w
+
+
+def _size(size: tuple[int, int] | None, images: SceneImages) -> tuple[int, int]:
+    if size is None:
+        return images.size
+    w, h = int(size[0]), int(size[1])
+    if w < 1 or h < 1:
+        raise ValueError(f"size must be positive, got {size}")
+    return w, h
+
+
+def render_batch(
+    images: SceneImages,
+    params_list: Sequence[Params],
+    t: float | Sequence[float] = 0.0,
+    *,
+    size: tuple[int, int] | None = (256, 256),
+    window: Sequence[float] = FULL_WINDOW,
+    settings: RenderSettings = RenderSettings(grid=256),
+) -> np.ndarray:
+    """(B, h, w, 3) uint8 sRGB frames, one per parameter set (t may be one time or one per set)."""
+    if len(params_list) == 0:
+        raise ValueError("render_batch needs at least one parameter set")
+    w, h = _size(size, images)
+    cams, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
+    out = np.empty((len(params_list), h, w, 3), dtype=np.uint8)
+    dummy = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
+    shade_frames(
+        cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
+        images.mask, images.boundary, images.water_dist, images.reflection, images.photo,
+        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, out, dummy,
+    )
+    return out
+
+
+def render_frame(
+    images: SceneImages,
+    params: Params,
+    t: float = 0.0,
+    *,
+    size: tuple[int, int] | None = None,
+    window: Sequence[float] = FULL_WINDOW,
+    settings: RenderSettings = RenderSettings(),
+) -> np.ndarray:
+    """(h, w, 3) uint8 sRGB frame at time t (seconds); size defaults to the images' own."""
+    return render_batch(images, [params], t, size=_size(size, images), window=window, settings=settings)[0]
+
+
+def render_components(
+    images: SceneImages,
+    params: Params,
+    t: float = 0.0,
+    *,
+    size: tuple[int, int] | None = (256, 256),
+    window: Sequence[float] = FULL_WINDOW,
+    settings: RenderSettings = RenderSettings(grid=256),
+) -> Components:
+    """The shading inputs of one frame (see :class:`Components`)."""
+    w, h = _size(size, images)
+    cams, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare([params], t, images, settings)
+    comps = np.empty((1, h, w, N_COMPONENTS), dtype=np.float32)
+    dummy = np.empty((1, 1, 1, 3), dtype=np.uint8)
+    shade_frames(
+        cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
+        images.mask, images.boundary, images.water_dist, images.reflection, images.photo,
+        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, dummy, comps,
+    )
+    c = comps[0]
+    return Components(tex=c[..., 0:3], sh_basis=c[..., 3:7], fresnel=c[..., 7], alpha=c[..., 8], photo=c[..., 9:12])

@@ -1,0 +1,53 @@
+"""Small pieces the stage commands share."""
+
+from __future__ import annotations
+
+import sys
+
+from ..errors import InputError
+from ..params import Params, load_params_file, parse_set_args
+from ..render import SceneImages
+from ..scene import Scene
+
+
+def scene_images(scene: Scene, *, quiet: bool = False) -> SceneImages:
+    """The scene's photo, mask and reflection texture (a mirrored stand-in when none exists yet)."""
+    photo = scene.photo()
+    mask = scene.mask()
+    if scene.has("reflection"):
+        refl = scene.reflection()
+    else:
+        from ..render.textures import mirror_texture
+
+        if not quiet:
+            print("note: no reflection texture yet (run `stillwave reflect`); using the photo mirrored at the shore", file=sys.stderr)
+        refl = mirror_texture(photo, mask)
+    return SceneImages.from_arrays(photo, mask, refl)
+
+
+def chosen_params(scene: Scene | None, params_file: str | None, sets: list[str] | None, index: int = 0, *, quiet: bool = False) -> Params:
+    """--params file, else the scene's own set ``index``, else the defaults; then --set edits."""
+    if params_file:
+        plist = load_params_file(params_file)
+    elif scene is not None:
+        plist = scene.params()
+    else:
+        plist = []
+    if not plist:
+        if not quiet:
+            print("note: no fitted parameters in the scene (run `stillwave fit`); using the defaults", file=sys.stderr)
+        base = Params()
+    else:
+        if not -len(plist) <= index < len(plist):
+            raise InputError(f"--index {index}: there are only {len(plist)} parameter set(s)")
+        base = plist[index]
+    return parse_set_args(sets or [], base)
+
+
+def add_param_options(p) -> None:
+    p.add_argument("--params", metavar="P.json", help="parameters to use (our format or the authors' demo format) instead of the scene's")
+    p.add_argument("--index", type=int, default=0, help="which parameter set of a time-lapse scene to use (default 0)")
+    p.add_argument(
+        "--set", action="append", metavar="NAME=VALUE", default=[],
+        help="edit one parameter, e.g. --set windspeed=12 --set fov=60 (repeatable; names as in --list-params)",
+    )

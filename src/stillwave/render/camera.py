@@ -1,0 +1,121 @@
+"""The camera of the authors' demo (a three.js PerspectiveCamera), and the wall proxies' footing.
+
+World y up, water plane y = 0; camera at (0, h, 0) looking at (0, h(1 - cos a), h sin a):
+forward f = (0, -cos a, sin a), up u = (0, sin a, cos a), right = f x (0, 1, 0).
+The photo fills the frame; the vertical field of view is ``fov``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..params import Params
+
+
+@dataclass(frozen=True)
+class Camera:
+    height: float
+    angle_deg: float
+    fov_deg: float
+    aspect: float  # full frame width / height
+
+    @classmethod
+    def from_params(cls, p: Params, aspect: float) -> "Camera":
+        return cls(p.height, p.angle, p.fov, float(aspect))
+
+    @property
+    def forward(self) -> np.ndarray:
+        a = math.radians(self.angle_deg)
+        return np.array([0.0, -math.cos(a), math.sin(a)])
+
+    @property
+    def up(self) -> np.ndarray:
+        a = math.radians(self.angle_deg)
+        return np.array([0.0, math.sin(a), math.cos(a)])
+
+    @property
+    def right(self) -> np.ndarray:
+        r = np.cross(self.forward, np.array([0.0, 1.0, 0.0]))
+        return r / np.linalg.norm(r)
+
+    @property
+    def tan_half(self) -> float:
+        return math.tan(math.radians(self.fov_deg) / 2.0)
+
+    def packed(self) -> np.ndarray:
+        """(12,) float64: height, tan_half, aspect, f(3), u(3), right(3) for the kernels."""
+        return np.concatenate([[self.height, self.tan_half, self.aspect], self.forward, self.up, self.right])
+
+    def rays(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Unit ray directions (..., 3) through normalised image coordinates u (right), v (down)."""
+        x = 2.0 * u - 1.0
+        y = 1.0 - 2.0 * v
+        d = (
+            self.forward
+            + (x * self.tan_half * self.aspect)[..., None] * self.right
+            + (y * self.tan_half)[..., None] * self.up
+        )
+        return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    def project(self, pts: np.ndarray) -> np.ndarray:
+        """World points (..., 3) -> normalised image coordinates (..., 2) (u right, v down)."""
+        rel = pts - np.array([0.0, self.height, 0.0])
+        cz = rel @ self.forward
+        sx = (rel @ self.right) / (cz * self.tan_half * self.aspect)
+        sy = (rel @ self.up) / (cz * self.tan_half)
+        return np.stack([(sx + 1.0) / 2.0, (1.0 - sy) / 2.0], axis=-1)
+
+    def horizon_v(self) -> float:
+        """Normalised image row of the horizon (may lie outside [0, 1])."""
+        a = math.radians(self.angle_deg)
+        # direction with y = 0 in the camera's vertical plane: ndc y = -cot(a)/tan_half... solved exactly:
+        # f.y + y*t*u.y = 0  ->  y = cos(a) / (tan_half * sin(a))
+        y = math.cos(a) / (self.tan_half * math.sin(a))
+        return (1.0 - y) / 2.0
+
+
+#: The boundary map's value for a non-water pixel with no water below it in its column.
+NO_BOUNDARY = np.float32(9.0)
+
+
+@nb.njit(cache=True, parallel=True)
+def _boundary_map(mask, thresh, out):
+    h, w = mask.shape
+    for x in nb.prange(w):
+        cur = 9.0  # NO_BOUNDARY
+        # walk up from the bottom row
+        for y in range(h - 1, -1, -1):
+            if mask[y, x] >= thresh:
+                out[y, x] = 9.0
+                # if the pixel above is non-water, the water/land edge is this pixel's top edge
+                cur = 1.0 - 2.0 * (y / h)
+            else:
+                out[y, x] = cur
+    return out
+
+
+def boundary_map(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
+    """(H, W) float32: for each non-water pixel, the NDC y of the water boundary below it in its
+    column (the footing of the vertical wall proxy it belongs to); NO_BOUNDARY where there is no
+    water below it, and for water pixels. Camera-independent: the footing's world position is
+    found per camera by projecting that boundary point onto the water plane (paper §5, step 1).
+    """
+    if mask.ndim != 2 or mask.dtype != np.uint8:
+        raise ValueError(f"mask must be (H, W) uint8, got {mask.shape} {mask.dtype}")
+    out = np.empty(mask.shape, dtype=np.float32)
+    return _boundary_map(mask, threshold, out)
+
+
+def water_distance(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
+    """(H, W) float32 Euclidean distance (pixels) from each water pixel to the nearest non-water
+    pixel; 0 on non-water. A frame with no non-water pixel gets a distance beyond its diagonal."""
+    import cv2
+
+    water = (mask >= threshold).astype(np.uint8)
+    if water.all():
+        return np.full(mask.shape, float(np.hypot(*mask.shape)) + 2.0, dtype=np.float32)
+    return cv2.distanceTransform(water, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32)

@@ -1,0 +1,320 @@
+"""Tessendorf's FFT ocean surface with choppy displacement, as a filtered field pyramid.
+
+Paper §5 (Tessendorf 2001). For one time t the surface is the sum over the patch's wave
+vectors k of h(k, t) = h0(k) e^{i w t} + conj(h0(-k)) e^{-i w t}; heights, choppy horizontal
+displacement and the exact normal of the displaced surface come from four complex inverse FFTs
+(two real fields packed in each). Angular frequencies are quantised to multiples of 2*pi/T so
+the surface at t = T equals the surface at t = 0.
+
+The product is a :class:`SurfacePyramid`: the five fields (Dx, eta, Dz, sx, sz) box-filtered
+into a mip pyramid, sampled per pixel at its footprint so distant water is filtered, not aliased.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numba as nb
+import numpy as np
+import scipy.fft
+
+from .spectrum import SPECTRA, quantised_omega, spectrum_value
+
+N_FIELDS = 5  # Dx, eta, Dz, sx, sz
+#: The steepest effective slope kept; folded (overturned) facets are clamped to it.
+MAX_SLOPE = 4.0
+
+
+@lru_cache(maxsize=8)
+def gaussian_noise(grid: int, seed: int) -> np.ndarray:
+    """(grid, grid, 2) float64 standard normals (xi_r, xi_i): the seeded wave phases."""
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((grid, grid, 2))
+    a.setflags(write=False)
+    return a
+
+
+#: Entries of the per-candidate radial tables (amplitude and spreading against |k|).
+TABLE_SIZE = 4096
+
+
+@nb.njit(cache=True)
+def _radial_tables(grid, patch, wind, sid, amp, spread):
+    """Tabulate S's radial factor A(k) and directional spreading Delta(k) on [0, kmax].
+
+    S(k, phi) = A(k) * (1 + Delta(k) * cos 2phi) for Elfouhaily; for Phillips
+    S = A(k) * cos^2 phi, i.e. Delta = 1 with A halved. Tabulating against |k| costs a few
+    thousand spectrum evaluations per candidate instead of one per grid cell."""
+    n = amp.shape[0]
+    kmax = math.sqrt(2.0) * math.pi * grid / patch * 1.0001
+    for i in range(n):
+        k = kmax * i / (n - 1)
+        if k <= 0.0:
+            amp[i] = 0.0
+            spread[i] = 0.0
+            continue
+        # evaluate along and across the wind to separate the two factors exactly
+        s_along = spectrum_value(k, 1.0, wind, sid)  # A (1 + Delta)
+        s_across = spectrum_value(k, 0.0, wind, sid)  # A (1 - Delta)
+        a = 0.5 * (s_along + s_across)
+        amp[i] = a
+        spread[i] = (s_along - s_across) / (2.0 * a) if a > 0.0 else 0.0
+    return kmax
+
+
+@nb.njit(cache=True)
+def _spectrum_row(xi, grid, patch, wind_dir, sid, omega0, t, amp, spread, kmax, iz, out):
+    """One row iz of the packed spectra (see packed_spectra)."""
+    dk = 2.0 * math.pi / patch
+    wx = math.cos(wind_dir)
+    wz = math.sin(wind_dir)
+    nt = amp.shape[0]
+    scale = (nt - 1) / kmax
+    nz = iz if iz < grid // 2 else iz - grid
+    kz = nz * dk
+    mz = (grid - iz) % grid
+    for ix in range(grid):
+        nx = ix if ix < grid // 2 else ix - grid
+        kx = nx * dk
+        k = math.sqrt(kx * kx + kz * kz)
+        if k == 0.0:
+            for f in range(4):
+                out[f, iz, ix] = 0.0
+            continue
+        mx = (grid - ix) % grid
+        cosphi = (kx * wx + kz * wz) / k
+        fi = k * scale
+        i0 = int(fi)
+        if i0 >= nt - 1:
+            i0 = nt - 2
+        tt = fi - i0
+        a = amp[i0] * (1.0 - tt) + amp[i0 + 1] * tt
+        d = spread[i0] * (1.0 - tt) + spread[i0 + 1] * tt
+        s = a * (1.0 + d * (2.0 * cosphi * cosphi - 1.0))
+        if s < 0.0:
+            s = 0.0
+        # S(-k) = S(k) for both spectra (cos^2 and cos 2phi spreading are even)
+        am = math.sqrt(s * 0.5) * dk * 0.7071067811865476
+        w = quantised_omega(k, sid, omega0)
+        c = math.cos(w * t)
+        sn = math.sin(w * t)
+        # h(k, t) = h0(k) e^{iwt} + conj(h0(-k)) e^{-iwt}, h0 = am * (xi_r + i xi_i)
+        xr = xi[iz, ix, 0]
+        xim = xi[iz, ix, 1]
+        yr = xi[mz, mx, 0]
+        yim = xi[mz, mx, 1]
+        hr = am * ((xr + yr) * c - (xim + yim) * sn)
+        hi = am * ((xr - yr) * sn + (xim - yim) * c)
+        ikx = kx / k
+        ikz = kz / k
+        # eta, Dx = -i kx/k h, Dz = -i kz/k h, eta_x = i kx h, eta_z = i kz h,
+        # Dxx = kx^2/k h, Dzz = kz^2/k h, Dxz = kx kz/k h; packed two real fields per complex
+        dxr = ikx * hi
+        dxi = -ikx * hr
+        dzr = ikz * hi
+        dzi = -ikz * hr
+        exr = -kx * hi
+        exi = kx * hr
+        ezr = -kz * hi
+        ezi = kz * hr
+        fxx = kx * ikx
+        fzz = kz * ikz
+        fxz = kx * ikz
+        out[0, iz, ix] = complex(hr - dxi, hi + dxr)
+        out[1, iz, ix] = complex(dzr - exi, dzi + exr)
+        out[2, iz, ix] = complex(ezr - fxx * hi, ezi + fxx * hr)
+        out[3, iz, ix] = complex(fzz * hr - fxz * hi, fzz * hi + fxz * hr)
+
+
+@nb.njit(cache=True, parallel=True)
+def _packed_spectra_batch(xi, grid, patches, winds, wind_dirs, sid, omega0, times, out):
+    """out (B, 4, grid, grid) complex64: packed spectra of B wave states, parallel over all rows."""
+    b = out.shape[0]
+    amps = np.empty((b, TABLE_SIZE))
+    spreads = np.empty((b, TABLE_SIZE))
+    kmaxs = np.empty(b)
+    for i in nb.prange(b):
+        kmaxs[i] = _radial_tables(grid, patches[i], winds[i], sid, amps[i], spreads[i])
+    for r in nb.prange(b * grid):
+        i = r // grid
+        iz = r - i * grid
+        _spectrum_row(xi, grid, patches[i], wind_dirs[i], sid, omega0, times[i], amps[i], spreads[i], kmaxs[i], iz, out[i])
+
+
+@nb.njit(cache=True)
+def _fields_row(sp, lam, grid, iz, out):
+    """Level 0, row iz: (Dx, eta, Dz, sx, sz) from the inverse-FFT'd packed fields.
+
+    The normal is that of the displaced surface P(x, z) = (x + lam Dx, eta, z + lam Dz):
+    n = dP/dz x dP/dx, stored as effective slopes (sx, sz) with n ~ (-sx, 1, -sz).
+    """
+    for ix in range(grid):
+        a = sp[0, iz, ix]
+        b = sp[1, iz, ix]
+        c = sp[2, iz, ix]
+        d = sp[3, iz, ix]
+        eta = a.real
+        dx = a.imag
+        dz = b.real
+        ex = b.imag
+        ez = c.real
+        dxx = c.imag
+        dzz = d.real
+        dxz = d.imag
+        txx = 1.0 + lam * dxx
+        txz = lam * dxz
+        tzz = 1.0 + lam * dzz
+        # dP/dx = (txx, ex, txz), dP/dz = (txz, ez, tzz); n = dP/dz x dP/dx
+        nx = ez * txz - tzz * ex
+        ny = tzz * txx - txz * txz
+        nzv = txz * ex - ez * txx
+        if ny < 0.25:  # folded or nearly vertical facet
+            ny = 0.25
+        sx = -nx / ny
+        sz = -nzv / ny
+        sx = min(max(sx, -MAX_SLOPE), MAX_SLOPE)
+        sz = min(max(sz, -MAX_SLOPE), MAX_SLOPE)
+        o = (iz * grid + ix) * 5
+        out[o + 0] = dx
+        out[o + 1] = eta
+        out[o + 2] = dz
+        out[o + 3] = sx
+        out[o + 4] = sz
+
+
+@nb.njit(cache=True)
+def _mips(grid, nlev, offsets, out):
+    n = grid
+    for lev in range(1, nlev):
+        src = offsets[lev - 1]
+        dst = offsets[lev]
+        m = n // 2
+        for iz in range(m):
+            r0 = src + (2 * iz) * n * 5
+            r1 = r0 + n * 5
+            o = dst + iz * m * 5
+            for ix in range(m):
+                for f in range(5):
+                    out[o + ix * 5 + f] = 0.25 * (
+                        out[r0 + 10 * ix + f] + out[r0 + 10 * ix + 5 + f] + out[r1 + 10 * ix + f] + out[r1 + 10 * ix + 5 + f]
+                    )
+        n = m
+
+
+@nb.njit(cache=True, parallel=True)
+def _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, out):
+    """out (B, total): pyramid of frame i from fields[keys[i]] with choppiness lams[i]."""
+    b = out.shape[0]
+    for r in nb.prange(b * grid):
+        i = r // grid
+        iz = r - i * grid
+        _fields_row(fields[keys[i]], lams[i], grid, iz, out[i])
+    for i in nb.prange(b):
+        _mips(grid, nlev, offsets, out[i])
+
+
+def pyramid_layout(grid: int) -> tuple[int, np.ndarray, int]:
+    """(levels, offsets (levels,) int64, total floats) of the flat pyramid buffer."""
+    if grid < 2 or grid & (grid - 1):
+        raise ValueError(f"grid must be a power of two >= 2, got {grid}")
+    nlev = int(math.log2(grid)) + 1
+    offsets = np.zeros(nlev, dtype=np.int64)
+    total = 0
+    for lev in range(nlev):
+        offsets[lev] = total
+        total += (grid >> lev) ** 2 * N_FIELDS
+    return nlev, offsets, total
+
+
+@dataclass(frozen=True)
+class SurfacePyramid:
+    """The ocean surface at one time, ready for per-pixel sampling.
+
+    data:    (total,) float32 flat buffer; level l is a (grid>>l, grid>>l, 5) block at offsets[l]
+             holding (Dx, eta, Dz, sx, sz): displacement (m, without choppiness), height (m),
+             effective slopes of the displaced surface (choppiness included).
+    offsets: (levels,) int64.
+    grid:    texels per side at level 0.
+    patch:   patch side in metres.
+    choppiness: lambda applied to Dx, Dz when sampling.
+    """
+
+    data: np.ndarray
+    offsets: np.ndarray
+    levels: int
+    grid: int
+    patch: float
+    choppiness: float
+
+    def level0(self) -> np.ndarray:
+        """(grid, grid, 5) view of the finest level, array index [iz, ix]."""
+        g = self.grid
+        return self.data[: g * g * N_FIELDS].reshape(g, g, N_FIELDS)
+
+
+def packed_spectra(
+    grid: int, patch: float, windspeed: float, winddir_deg: float, spectrum: str, seed: int, loop_seconds: float, t: float
+) -> np.ndarray:
+    """(4, grid, grid) complex64 packed spectra at time t (A = eta + i Dx, B = Dz + i eta_x,
+    C = eta_z + i Dxx, D = Dzz + i Dxz; displacement without choppiness)."""
+    return packed_spectra_batch(grid, [(patch, windspeed, winddir_deg, t)], spectrum, seed, loop_seconds)[0]
+
+
+def packed_spectra_batch(
+    grid: int, states: "list[tuple[float, float, float, float]]", spectrum: str, seed: int, loop_seconds: float
+) -> np.ndarray:
+    """(B, 4, grid, grid) complex64 for wave states (patch, windspeed, winddir_deg, t)."""
+    if loop_seconds <= 0:
+        raise ValueError("loop_seconds must be positive")
+    xi = gaussian_noise(grid, seed)
+    st = np.asarray(states, dtype=np.float64).reshape(-1, 4)
+    out = np.empty((st.shape[0], 4, grid, grid), dtype=np.complex64)
+    omega0 = 2.0 * math.pi / loop_seconds
+    _packed_spectra_batch(
+        xi, grid, st[:, 0].copy(), st[:, 1].copy(), np.radians(st[:, 2]), SPECTRA[spectrum], omega0, st[:, 3].copy(), out
+    )
+    return out
+
+
+def ocean_fields(sp: np.ndarray, workers: int = -1) -> np.ndarray:
+    """Unscaled inverse FFT of the packed spectra: real-space packed fields, same shape."""
+    return scipy.fft.ifft2(sp, axes=(-2, -1), norm="forward", workers=workers)
+
+
+def build_surface(
+    grid: int,
+    patch: float,
+    windspeed: float,
+    winddir_deg: float,
+    choppiness: float,
+    spectrum: str = "elfouhaily",
+    seed: int = 0,
+    loop_seconds: float = 8.0,
+    t: float = 0.0,
+) -> SurfacePyramid:
+    sp = packed_spectra(grid, patch, windspeed, winddir_deg, spectrum, seed, loop_seconds, t)
+    fields = ocean_fields(sp)
+    return surface_from_fields(fields, grid, patch, choppiness)
+
+
+def surface_from_fields(fields: np.ndarray, grid: int, patch: float, choppiness: float) -> SurfacePyramid:
+    nlev, offsets, total = pyramid_layout(grid)
+    data = np.empty((1, total), dtype=np.float32)
+    _fields_and_mips_batch(fields[None], np.zeros(1, np.int64), np.array([float(choppiness)]), grid, nlev, offsets, data)
+    return SurfacePyramid(data=data[0], offsets=offsets, levels=nlev, grid=grid, patch=float(patch), choppiness=float(choppiness))
+
+
+def height_field(
+    grid: int, patch: float, windspeed: float, winddir_deg: float, spectrum: str = "elfouhaily", seed: int = 0,
+    loop_seconds: float = 8.0, t: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(eta (grid, grid), spectrum coefficients h(k, t) (grid, grid) complex) for the physics tests."""
+    sp = packed_spectra(grid, patch, windspeed, winddir_deg, spectrum, seed, loop_seconds, t)
+    # eta's spectrum is the Hermitian part of A = eta^ + i Dx^: eta^(k) = (A(k) + conj(A(-k))) / 2
+    a = sp[0]
+    a_neg = np.conj(np.roll(np.flip(a, (0, 1)), 1, (0, 1)))
+    h = 0.5 * (a + a_neg)
+    f = ocean_fields(sp[:1])[0]
+    return f.real.copy(), h
