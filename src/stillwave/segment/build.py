@@ -1,0 +1,117 @@
+"""Construction of the segmentation networks and their weights (a dict of named builders).
+
+Weights are read only from the repository (or a file the user names), with safetensors,
+after checking their sha256. Nothing is ever downloaded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..errors import InputError
+from .net import DeepLabV3MobileNetV2, WaterNet
+
+__all__ = ["WEIGHTS_DIR", "WATER_WEIGHTS", "build_ade20k", "build_water", "build_random_water", "BUILDERS",
+           "load_water_state", "save_water_weights"]
+
+WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
+#: The shipped, fine-tuned water model and its provenance record (sha256, command, commit).
+WATER_WEIGHTS = WEIGHTS_DIR / "segment_water.safetensors"
+WATER_RECORD = WEIGHTS_DIR / "segment_water.json"
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def build_ade20k(tflite_path: str | Path) -> DeepLabV3MobileNetV2:
+    """The 32-class ADE20K network with weights dequantised from the TFLite model."""
+    from .tflite_import import state_dict_from_tflite
+
+    sd, _ = state_dict_from_tflite(tflite_path)
+    net = DeepLabV3MobileNetV2()
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in sd.items()})
+    return net.eval()
+
+
+def build_water_from_tflite(tflite_path: str | Path) -> WaterNet:
+    """The water head initialised from the ADE20K model (the start of fine-tuning)."""
+    net = WaterNet()
+    net.deeplab.load_state_dict(build_ade20k(tflite_path).state_dict())
+    return net.eval()
+
+
+def build_random_water(seed: int = 0) -> WaterNet:
+    """Random initialisation, deterministic in `seed` (tests)."""
+    g = torch.Generator().manual_seed(seed)
+    net = WaterNet()
+    with torch.no_grad():
+        for p in net.parameters():
+            fan = max(1, p[0].numel()) if p.ndim > 1 else 1
+            p.copy_(torch.randn(p.shape, generator=g) * (1.0 / fan) ** 0.5 if p.ndim > 1 else torch.zeros(p.shape))
+    return net.eval()
+
+
+def load_water_state(path: str | Path, *, sha256: str | None = None) -> dict[str, torch.Tensor]:
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"segmentation weights not found: {path}")
+    if sha256 is not None and _sha256(path) != sha256:
+        raise InputError(f"segmentation weights {path} do not match their recorded sha256; the file is damaged")
+    try:
+        sd = load_file(str(path))
+    except Exception as e:  # safetensors raises several types for a bad header
+        raise InputError(f"cannot read segmentation weights {path}: {e}") from None
+    return {k: v.float() for k, v in sd.items()}
+
+
+def build_water(weights: str | Path | None = None) -> WaterNet:
+    """The shipped water model (default) or a user's own safetensors file of the same layout."""
+    if weights is None:
+        if not WATER_WEIGHTS.is_file() or not WATER_RECORD.is_file():
+            raise InputError(f"the shipped segmentation weights are missing ({WATER_WEIGHTS}); reinstall stillwave or pass --mask")
+        rec = json.loads(WATER_RECORD.read_text(encoding="utf-8"))
+        sd = load_water_state(WATER_WEIGHTS, sha256=rec["sha256"])
+    else:
+        sd = load_water_state(weights)
+    net = WaterNet()
+    try:
+        net.load_state_dict(sd)
+    except RuntimeError as e:
+        raise InputError(f"segmentation weights {weights or WATER_WEIGHTS} do not fit the network: {str(e)[:200]}") from None
+    return net.eval()
+
+
+def save_water_weights(net: WaterNet, path: str | Path, *, half: bool = True) -> str:
+    """Write `net`'s weights as safetensors (float16 by default, to stay a few MB); -> sha256."""
+    from safetensors.torch import save_file
+
+    from ..io import atomic_path
+
+    sd = {k: (v.detach().half() if half else v.detach().float()).contiguous() for k, v in net.state_dict().items()}
+    with atomic_path(path) as tmp:
+        save_file(sd, str(tmp))
+    return _sha256(Path(path))
+
+
+BUILDERS = {
+    "water": build_water,
+    "ade20k": build_ade20k,
+    "water_from_tflite": build_water_from_tflite,
+    "random": build_random_water,
+}
+
+
+def _unused(_: np.ndarray) -> None:  # pragma: no cover
+    pass

@@ -1,0 +1,207 @@
+"""Training data for the water network (supplemental, "Dataset for water segmentation").
+
+Two kinds of samples, as in the paper's augmentation:
+- synthetic composites: water rendered by our own renderer with random parameters under a
+  real photo's sky and shore (a random shoreline; the reflection texture is the photo
+  flipped about it; now and then a piece of another photo floats on the water as a
+  foreground object); the label is exact;
+- real photos with pseudo-labels from the original ADE20K model where it is confident
+  (probability > 0.9 is water, < 0.1 is not, anything between is ignored).
+"""
+
+from __future__ import annotations
+
+import colorsys
+import math
+import re
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+__all__ = ["registry_photos", "shared_photos", "load_small", "random_params", "make_composite",
+           "pseudo_label", "IGNORE", "EVAL_PHOTOS"]
+
+#: Label value for pixels that carry no supervision.
+IGNORE = 255
+#: Real photos held out of training: the bench scores them against hand-made masks.
+EVAL_PHOTOS = ("plasma-summer_1am", "kodak-kodim06", "kodak-kodim22", "lomiri-Bridge_by_Sander_Klootwijk")
+_EVAL_KEYS = ("summer_1am", "kodim06", "kodim22", "bridge_by_sander")
+
+_IMG = (".jpg", ".jpeg", ".png")
+
+
+def _held_out(path: Path) -> bool:
+    s = str(path).lower()
+    return any(k in s for k in _EVAL_KEYS)
+
+
+def shared_photos(root: str | Path = "../shared/photos", *, include_eval: bool = False) -> list[Path]:
+    root = Path(root)
+    if not root.is_dir():
+        return []
+    out = sorted(p for p in root.iterdir() if p.suffix.lower() in _IMG)
+    return out if include_eval else [p for p in out if not _held_out(p)]
+
+
+def registry_photos(*, include_eval: bool = False) -> list[Path]:
+    """Photos installed by Debian packages (plasma-workspace-wallpapers, lomiri wallpapers):
+    one file per wallpaper, the size nearest 1920 px wide."""
+    out: list[Path] = []
+    wall = Path("/usr/share/wallpapers")
+    if wall.is_dir():
+        for d in sorted(wall.iterdir()):
+            imgs = [p for p in (d / "contents" / "images").glob("*") if p.suffix.lower() in _IMG]
+            if not imgs:
+                continue
+
+            def width(p: Path) -> int:
+                m = re.match(r"(\d+)x(\d+)", p.stem)
+                return int(m.group(1)) if m else 10**6
+
+            out.append(min(imgs, key=lambda p: abs(width(p) - 1920)))
+    bg = Path("/usr/share/backgrounds")
+    if bg.is_dir():
+        out += sorted(p for p in bg.iterdir() if p.suffix.lower() in _IMG)
+    return out if include_eval else [p for p in out if not _held_out(p)]
+
+
+def load_small(path: str | Path, longest: int = 1024) -> np.ndarray:
+    """(h, w, 3) uint8 sRGB, upright, longest edge at most `longest`."""
+    from ..io import load_photo
+
+    img = load_photo(path)
+    h, w = img.shape[:2]
+    s = longest / max(h, w)
+    if s < 1:
+        img = cv2.resize(img, (max(1, round(w * s)), max(1, round(h * s))), interpolation=cv2.INTER_AREA)
+    return img
+
+
+def pseudo_label(prob: np.ndarray, *, lo: float = 0.1, hi: float = 0.9) -> np.ndarray:
+    """(H, W) teacher probability -> uint8 label: 1 water, 0 not, IGNORE where unsure."""
+    lab = np.full(prob.shape, IGNORE, np.uint8)
+    lab[prob > hi] = 1
+    lab[prob < lo] = 0
+    return lab
+
+
+def random_params(rng: np.random.Generator, *, angle: float | None = None):
+    """Random renderer parameters from the valid ranges; the water colour from a bluish,
+    not too bright or vivid HSV subspace; SH from random colours on the upper hemisphere
+    (supplemental, "Dataset for texture image generation")."""
+    from ..params import PARAM_NAMES, Params
+
+    u = rng.random(len(PARAM_NAMES))
+    p = Params.from_unit(u)
+    h = rng.uniform(0.42, 0.66)
+    s = rng.uniform(0.2, 0.8)
+    v = rng.uniform(0.05, 0.5)
+    oc = colorsys.hsv_to_rgb(h, s, v)
+    # Fit real SH (l <= 1) to a few random sky colours on the upper hemisphere.
+    n = 6
+    th = rng.uniform(0, 2 * math.pi, n)
+    el = rng.uniform(0.05, 1.4, n)
+    d = np.stack([np.cos(el) * np.cos(th), np.sin(el), np.cos(el) * np.sin(th)], 1)  # x, y(up), z
+    base = rng.uniform(0.12, 0.5, 3)
+    cols = np.clip(base[None] * rng.uniform(0.6, 1.4, (n, 1)) + rng.normal(0, 0.1, (n, 3)), 0, 1.5)
+    Y = np.stack([np.full(n, 0.5 / math.sqrt(math.pi)), *(math.sqrt(3 / (4 * math.pi)) * d[:, k] for k in (2, 0, 1))], 1)
+    coef, *_ = np.linalg.lstsq(Y, cols, rcond=None)  # (4, 3): Y00, Y1(z), Y1(x), Y1(y)
+    vals = {f: getattr(p, f) for f in PARAM_NAMES}
+    vals.update(oc_r=oc[0], oc_g=oc[1], oc_b=oc[2])
+    sh_names = [n_ for n_ in PARAM_NAMES if n_.startswith("sh")]
+    flat = coef.reshape(-1)
+    for name, c in zip(sh_names, flat):
+        vals[name] = float(c)
+    if angle is not None:
+        vals["angle"] = float(angle)
+    return Params.from_dict({k: float(v) for k, v in vals.items()}, clip=True)
+
+
+def _shoreline(rng: np.random.Generator, w: int, top: float, bottom: float, h: int) -> np.ndarray:
+    """Row of the water's upper boundary per column: a base line, gentle waves and, now and
+    then, a headland or a straight sea horizon."""
+    x = np.linspace(0, 1, w)
+    y0 = rng.uniform(top, bottom)
+    kind = rng.random()
+    if kind < 0.3:  # sea horizon: straight, slightly tilted
+        y = y0 + rng.uniform(-0.03, 0.03) * (x - 0.5)
+    else:
+        y = np.full(w, y0)
+        for _ in range(rng.integers(1, 5)):
+            f = rng.uniform(0.5, 8)
+            y += rng.uniform(0, 0.05) / math.sqrt(f) * np.sin(2 * math.pi * f * x + rng.uniform(0, 6.3))
+        if kind > 0.75:  # a headland reaching into the water
+            c, wd, ht = rng.uniform(0, 1), rng.uniform(0.05, 0.4), rng.uniform(0.05, 0.25)
+            y += ht * np.clip(1 - np.abs(x - c) / wd, 0, 1) ** rng.uniform(0.5, 2)
+        y += np.cumsum(rng.normal(0, 0.002, w))  # rough, natural edge
+    return np.clip(y, 0.02, 0.98) * h
+
+
+def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *, objects: np.ndarray | None = None,
+                   settings=None) -> tuple[np.ndarray, np.ndarray]:
+    """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore.
+    -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not)."""
+    from ..render import RenderSettings, SceneImages, render_frame
+
+    H = W = size
+    h, w = sky.shape[:2]
+    # A random square-ish crop of the photo, scaled to the frame.
+    s = rng.uniform(0.45, 1.0) * min(h, w)
+    cy, cx = rng.uniform(0, h - s), rng.uniform(0, w - s)
+    crop = sky[int(cy) : int(cy + s), int(cx) : int(cx + s)]
+    if rng.random() < 0.5:
+        crop = crop[:, ::-1]
+    frame = cv2.resize(np.ascontiguousarray(crop), (W, H), interpolation=cv2.INTER_AREA)
+
+    # Camera first: the shoreline must lie below its horizon, or the renderer draws no water.
+    from ..params import SPEC_BY_NAME
+
+    fov = rng.uniform(SPEC_BY_NAME["fov"].lo, SPEC_BY_NAME["fov"].hi)
+    angle = rng.uniform(75.0, 96.0) if rng.random() < 0.8 else rng.uniform(SPEC_BY_NAME["angle"].lo, 100.0)
+    yh = math.tan(math.radians(90.0 - angle)) / math.tan(math.radians(fov / 2))  # horizon NDC y
+    hrow = (1 - yh) / 2  # fraction of the height
+    top = max(0.12, hrow + 0.03)
+    if top > 0.85:
+        angle, top = 88.0, max(0.12, (1 - math.tan(math.radians(2.0)) / math.tan(math.radians(fov / 2))) / 2 + 0.03)
+    yb = _shoreline(rng, W, top / 1.0, min(0.88, top + 0.45), H) / H
+    shore = np.clip(yb * H, 1, H - 1)
+    rows = np.arange(H)[:, None]
+    mask = (rows >= shore[None, :]).astype(np.uint8) * 255
+    # Reflection: the photo flipped about the shoreline, column by column.
+    src_r = np.clip(2 * shore[None, :] - rows - 1, 0, H - 1).astype(np.int64)
+    refl = frame[src_r, np.arange(W)[None, :]]
+    params = random_params(rng, angle=angle).replace(fov=fov)
+    st = settings or RenderSettings(grid=256, seed=int(rng.integers(1 << 30)), march_steps=24)
+    img = render_frame(SceneImages.from_arrays(frame, mask, refl), params, float(rng.uniform(0, 8)), size=(W, H),
+                       settings=st)
+    label = (mask >= 128).astype(np.uint8)
+    if objects is not None and rng.random() < 0.35:
+        img, label = _paste_objects(img, label, objects, rng)
+    return np.ascontiguousarray(img), label
+
+
+def _paste_objects(img, label, src, rng):
+    """Foreground objects on the water (boats, rocks, people stand in): elliptical pieces
+    of another photo, labelled not-water."""
+    img, label = img.copy(), label.copy()
+    H, W = label.shape
+    ys, xs = np.nonzero(label)
+    if len(ys) == 0:
+        return img, label
+    for _ in range(rng.integers(1, 4)):
+        k = rng.integers(len(ys))
+        cy, cx = ys[k], xs[k]
+        ry, rx = rng.uniform(0.02, 0.12) * H, rng.uniform(0.03, 0.2) * W
+        sh, sw = src.shape[:2]
+        oy, ox = rng.integers(0, max(1, sh - 2 * int(ry) - 2)), rng.integers(0, max(1, sw - 2 * int(rx) - 2))
+        yy, xx = np.ogrid[:H, :W]
+        e = ((yy - cy) / ry) ** 2 + ((xx - cx) / rx) ** 2 <= 1
+        if rng.random() < 0.5:
+            e &= yy <= cy + ry * rng.uniform(0.2, 0.8)  # flat bottom, like a hull on the water
+        py, px = np.nonzero(e)
+        sy = np.clip(py - cy + int(ry) + oy, 0, sh - 1)
+        sx = np.clip(px - cx + int(rx) + ox, 0, sw - 1)
+        img[py, px] = src[sy, sx]
+        label[py, px] = 0
+    return img, label

@@ -1,0 +1,282 @@
+"""Progressive patch-based water segmentation of a high-resolution photo (paper §2).
+
+A pyramid from the photo down to a longest edge of at most 512 px; 512x512 patches with
+50% overlap at every level; the coarse probability is upsampled bilinearly to the next
+level and only patches holding pixels whose probability changed by more than 0.2 between
+the two previous levels are segmented again; the maximum is taken over levels and
+overlapping patches; levels stop at 4K; a tiled guided filter (OpenCV contrib) upscales
+the result to the photo's resolution. numpy in, numpy out.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from ..errors import NoWaterError
+
+__all__ = [
+    "PatchSettings", "SegmentResult", "NetPredictor", "segment_water", "water_probability",
+    "pyramid_sizes", "patch_origins", "guided_upscale", "MIN_WATER_FRACTION", "check_water",
+]
+
+#: A predictor maps a batch of patches (B, P, P, 3) uint8 sRGB to (B, P, P) float32 in [0, 1].
+Predictor = Callable[[np.ndarray], np.ndarray]
+
+#: Below this fraction of water pixels (mask >= 128) a photo is reported as having no water.
+MIN_WATER_FRACTION = 0.005
+
+
+@dataclass(frozen=True)
+class PatchSettings:
+    """Settings of the progressive framework; the defaults are the paper's (§2)."""
+
+    patch: int = 512
+    """patch side in pixels; also the coarsest level's largest longest edge"""
+    overlap: float = 0.5
+    """overlap between neighbouring patches (0.5 = a stride of half a patch)"""
+    threshold: float = 0.2
+    """a patch is segmented again where some pixel's probability changed by more than this"""
+    max_edge: int = 4096
+    """the finest level's longest edge is at most this (4K); the guided filter does the rest"""
+    batch: int = 4
+    """patches per network call"""
+    gf_radius: int = 8
+    """guided-filter radius in pixels of the output, at a 1:1 upscale (scaled with the factor)"""
+    gf_eps: float = 5e-4
+    """guided-filter regulariser, for a guide scaled to [0, 1]"""
+    gf_tile: int = 1024
+    """output tile side for the guided filter (bounds memory on 8K and larger photos)"""
+
+
+@dataclass
+class SegmentResult:
+    """mask: (H, W) uint8 soft water mask at the photo's size (255 = water); `prob` is the
+    same as float32 in [0, 1] (made on request: a 16000x9000 float map alone is 576 MB)."""
+
+    mask: np.ndarray
+    levels: list[tuple[int, int]] = field(default_factory=list)
+    """(width, height) of each pyramid level, coarsest first"""
+    patches: list[tuple[int, int]] = field(default_factory=list)
+    """(segmented, total) patches per level"""
+    seconds: float = 0.0
+
+    @property
+    def prob(self) -> np.ndarray:
+        return self.mask.astype(np.float32) * (1.0 / 255.0)
+
+    @property
+    def water_fraction(self) -> float:
+        return float((self.mask >= 128).mean())
+
+
+def _check_photo(photo: np.ndarray) -> None:
+    if not isinstance(photo, np.ndarray) or photo.ndim != 3 or photo.shape[2] != 3 or photo.dtype != np.uint8:
+        raise ValueError(f"photo must be an (H, W, 3) uint8 array, got {getattr(photo, 'shape', None)} {getattr(photo, 'dtype', None)}")
+
+
+def pyramid_sizes(width: int, height: int, *, base: int = 512, max_edge: int = 4096) -> list[tuple[int, int]]:
+    """(w, h) per level, coarsest first: the photo halved until its longest edge is at most
+    `base`, keeping the levels whose longest edge is at most `max_edge`."""
+    sizes = [(int(width), int(height))]
+    while max(sizes[-1]) > base:
+        w, h = sizes[-1]
+        sizes.append((max(1, math.ceil(w / 2)), max(1, math.ceil(h / 2))))
+    kept = [s for s in sizes if max(s) <= max_edge]
+    return kept[::-1]
+
+
+def patch_origins(n: int, patch: int, stride: int) -> list[int]:
+    """Start offsets along one axis of length n: a regular grid, the last patch flush with the end."""
+    if n <= patch:
+        return [0]
+    xs = list(range(0, n - patch + 1, stride))
+    if xs[-1] != n - patch:
+        xs.append(n - patch)
+    return xs
+
+
+def _resize(img: np.ndarray, size: tuple[int, int], interp: int) -> np.ndarray:
+    if (img.shape[1], img.shape[0]) == size:
+        return img
+    return cv2.resize(img, size, interpolation=interp)
+
+
+def _crop_padded(img: np.ndarray, y: int, x: int, p: int) -> np.ndarray:
+    """A p x p crop at (y, x), edge-replicated where the level is smaller than a patch."""
+    c = img[y : y + p, x : x + p]
+    if c.shape[0] < p or c.shape[1] < p:
+        c = cv2.copyMakeBorder(np.ascontiguousarray(c), 0, p - c.shape[0], 0, p - c.shape[1], cv2.BORDER_REFLECT_101
+                               if min(c.shape[:2]) > 1 else cv2.BORDER_REPLICATE)
+    return c
+
+
+def water_probability(
+    photo: np.ndarray, predict: Predictor, *, settings: PatchSettings = PatchSettings(),
+    progress: Callable[[str], None] | None = None,
+) -> SegmentResult:
+    """Run the progressive framework. photo: (H, W, 3) uint8 sRGB. -> SegmentResult."""
+    _check_photo(photo)
+    t0 = time.perf_counter()
+    s = settings
+    H, W = photo.shape[:2]
+    sizes = pyramid_sizes(W, H, base=s.patch, max_edge=s.max_edge)
+    stride = max(1, int(round(s.patch * (1 - s.overlap))))
+    finest = _resize(photo, sizes[-1], cv2.INTER_AREA)
+    prev: np.ndarray | None = None  # probability at the previous level
+    changed: np.ndarray | None = None  # pixels of the previous level that changed by > threshold
+    counts = []
+    for li, (lw, lh) in enumerate(sizes):
+        # Each level from the finest kept one: one area-averaging pass per level.
+        img = finest if li == len(sizes) - 1 else _resize(finest, (lw, lh), cv2.INTER_AREA)
+        if prev is None:
+            base = np.zeros((lh, lw), np.float32)
+        else:
+            base = _resize(prev, (lw, lh), cv2.INTER_LINEAR)
+        ys, xs = patch_origins(lh, s.patch, stride), patch_origins(lw, s.patch, stride)
+        grid = [(y, x) for y in ys for x in xs]
+        if changed is None:
+            todo = grid  # the first two levels have no earlier pair to compare: segment all
+        else:
+            ch = _resize(changed.astype(np.uint8), (lw, lh), cv2.INTER_NEAREST)
+            # Integral image: does a patch hold any changed pixel?
+            ii = np.pad(ch.astype(np.int32).cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+            todo = []
+            for y, x in grid:
+                y1, x1 = min(y + s.patch, lh), min(x + s.patch, lw)
+                if ii[y1, x1] - ii[y, x1] - ii[y1, x] + ii[y, x] > 0:
+                    todo.append((y, x))
+        new = base.copy()
+        for b in range(0, len(todo), s.batch):
+            chunk = todo[b : b + s.batch]
+            batch = np.stack([_crop_padded(img, y, x, s.patch) for y, x in chunk])
+            pred = np.asarray(predict(batch), dtype=np.float32)
+            if pred.shape != (len(chunk), s.patch, s.patch):
+                raise ValueError(f"predictor returned {pred.shape}, expected {(len(chunk), s.patch, s.patch)}")
+            for (y, x), p in zip(chunk, pred):
+                h, w = min(s.patch, lh - y), min(s.patch, lw - x)
+                np.maximum(new[y : y + h, x : x + w], p[:h, :w], out=new[y : y + h, x : x + w])
+        counts.append((len(todo), len(grid)))
+        if progress:
+            progress(f"level {li} ({lw}x{lh}): segmented {len(todo)} of {len(grid)} patches")
+        # Pixels this level raised by more than the threshold (new >= base: a maximum).
+        changed = None if prev is None else (new - base) > s.threshold
+        prev = new
+    mask = guided_upscale(prev, photo, radius=s.gf_radius, eps=s.gf_eps, tile=s.gf_tile, out_dtype=np.uint8)
+    return SegmentResult(mask=mask, levels=sizes, patches=counts, seconds=time.perf_counter() - t0)
+
+
+def guided_upscale(prob: np.ndarray, guide: np.ndarray, *, radius: int = 8, eps: float = 5e-4, tile: int = 1024,
+                   out_dtype=np.float32) -> np.ndarray:
+    """Upscale a low-resolution probability (h, w) float32 to the guide's size (H, W) with
+    bilinear interpolation followed by a guided filter (He et al.; cv2.ximgproc) on the
+    (H, W, 3) uint8 guide, tile by tile (tiles overlap by the filter's reach, so the result
+    equals the untiled filter up to float rounding). -> (H, W) float32 in [0, 1], or uint8
+    in [0, 255] with ``out_dtype=np.uint8`` (written tile by tile: memory stays bounded)."""
+    if prob.ndim != 2 or guide.ndim != 3 or guide.shape[2] != 3:
+        raise ValueError(f"guided_upscale: prob (h, w) and guide (H, W, 3) expected, got {prob.shape} and {guide.shape}")
+    H, W = guide.shape[:2]
+    h, w = prob.shape
+    sy, sx = h / H, w / W
+    # The blur left by the network scales with the upscale factor, and so does the radius.
+    r = max(1, int(round(radius * max(1.0, 1.0 / min(sy, sx)))))
+    m = 2 * r + 2  # a box filter of radius r applied twice reaches 2r
+    as_u8 = np.dtype(out_dtype) == np.uint8
+    out = np.empty((H, W), np.uint8 if as_u8 else np.float32)
+    prob = np.ascontiguousarray(prob, dtype=np.float32)
+    for y0 in range(0, H, tile):
+        for x0 in range(0, W, tile):
+            y1, x1 = min(H, y0 + tile), min(W, x0 + tile)
+            ya, xa, yb, xb = max(0, y0 - m), max(0, x0 - m), min(H, y1 + m), min(W, x1 + m)
+            g = guide[ya:yb, xa:xb].astype(np.float32) * (1.0 / 255.0)
+            if (h, w) == (H, W):
+                src = prob[ya:yb, xa:xb]
+            else:
+                # Bilinear upsampling with half-pixel centres, as cv2.resize would do it whole.
+                gx = ((np.arange(xa, xb, dtype=np.float32) + 0.5) * sx - 0.5).clip(0, w - 1)
+                gy = ((np.arange(ya, yb, dtype=np.float32) + 0.5) * sy - 0.5).clip(0, h - 1)
+                mx = np.broadcast_to(gx[None, :], (yb - ya, xb - xa)).astype(np.float32)
+                my = np.broadcast_to(gy[:, None], (yb - ya, xb - xa)).astype(np.float32)
+                src = cv2.remap(prob, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            f = cv2.ximgproc.guidedFilter(g, np.ascontiguousarray(src), r, eps, -1)
+            f = np.clip(f[y0 - ya : y1 - ya, x0 - xa : x1 - xa], 0.0, 1.0)
+            out[y0:y1, x0:x1] = np.rint(f * 255.0) if as_u8 else f
+    return out
+
+
+class NetPredictor:
+    """Wrap a WaterNet as a Predictor: (B, P, P, 3) uint8 -> (B, P, P) float32 probability.
+
+    The network runs at a fixed patch size, so it is traced and frozen once
+    (torch.jit.optimize_for_inference: conv+ReLU fusion, prepacked weights; about 2x faster
+    on these CPUs); the stride-4 logit is brought to the patch size with TF's legacy
+    bilinear alignment (output pixel i samples logit i / 4), as the model was trained."""
+
+    def __init__(self, net, *, threads: int | None = None, jit: bool = True):
+        import torch
+
+        self.torch = torch
+        self.net = net.eval()
+        self._fast = None
+        self._jit = jit
+        if threads:
+            torch.set_num_threads(int(threads))
+
+    def _module(self, x):
+        torch = self.torch
+        if self._fast is None and self._jit:
+            try:
+                import warnings
+
+                with warnings.catch_warnings(), torch.inference_mode():
+                    warnings.simplefilter("ignore")
+                    self._fast = torch.jit.optimize_for_inference(torch.jit.trace(self.net, x[:1]))
+            except Exception:  # pragma: no cover - an unusual torch build: stay eager
+                self._jit = False
+        return self._fast if self._fast is not None else self.net
+
+    def logits(self, batch: np.ndarray) -> np.ndarray:
+        """(B, P, P, 3) uint8 -> (B, P/4, P/4) float32 water logits."""
+        torch = self.torch
+        x = torch.from_numpy(np.ascontiguousarray(batch)).permute(0, 3, 1, 2).float()
+        x = (x - 128.0) * (1.0 / 128.0)
+        with torch.inference_mode():
+            return self._module(x)(x)[:, 0].numpy()
+
+    def __call__(self, batch: np.ndarray) -> np.ndarray:
+        lg = self.logits(batch)
+        P = batch.shape[1]
+        out = np.empty((len(batch), P, batch.shape[2]), np.float32)
+        fy, fx = lg.shape[1] / P, lg.shape[2] / batch.shape[2]
+        M = np.array([[fx, 0, 0], [0, fy, 0]], np.float32)
+        for i, l in enumerate(lg):
+            up = cv2.warpAffine(l, M, (batch.shape[2], P), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                borderMode=cv2.BORDER_REPLICATE)
+            out[i] = 1.0 / (1.0 + np.exp(-up))
+        return out
+
+
+def check_water(result_mask: np.ndarray, *, min_fraction: float = MIN_WATER_FRACTION) -> float:
+    """Raise NoWaterError, with what was found and what to do, when the mask has no water."""
+    frac = float((result_mask >= 128).mean())
+    if frac < min_fraction:
+        n = int((result_mask >= 128).sum())
+        raise NoWaterError(
+            f"found almost no water: {frac * 100:.2f}% of the photo ({n} pixels; at least {min_fraction * 100:.1f}% is needed). "
+            "If the photo does show water, paint a mask (white = water, same size as the photo) and pass it with --mask FILE")
+    return frac
+
+
+def segment_water(photo: np.ndarray, *, net=None, settings: PatchSettings = PatchSettings(),
+                  progress: Callable[[str], None] | None = None) -> SegmentResult:
+    """Segment the water of an (H, W, 3) uint8 sRGB photo with the shipped model (or `net`)."""
+    from .build import build_water
+
+    _check_photo(photo)
+    predict = NetPredictor(net if net is not None else build_water())
+    return water_probability(photo, predict, settings=settings, progress=progress)

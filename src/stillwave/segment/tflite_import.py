@@ -1,0 +1,258 @@
+"""Read the public ADE20K DeepLabV3-MobileNetV2 TFLite model into our PyTorch network.
+
+The flatbuffer is parsed here with a few lines of our own (no TensorFlow, no flatbuffers
+package): we need the tensors (shape, quantisation, constant data) and each operator's
+options (stride, padding, dilation, activation, align_corners). Every uint8 weight is
+dequantised as ``scale * (q - zero_point)``; int32 biases as ``scale * q``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["TFLiteModel", "QTensor", "Op", "read_tflite", "state_dict_from_tflite", "ADE20K_SHA256"]
+
+#: sha256 of deeplabv3_mnv2_ade20k_uint8.tflite (shared/models/SOURCE.md).
+ADE20K_SHA256 = "2d58c681d81b5e181816b81cc815b82edf3daad905b4d7d35afade80aee93b5f"
+
+_TYPES = {0: np.float32, 1: np.float16, 2: np.int32, 3: np.uint8, 4: np.int64, 9: np.int8, 7: np.int16}
+_BUILTIN = {0: "ADD", 1: "AVERAGE_POOL_2D", 2: "CONCATENATION", 3: "CONV_2D", 4: "DEPTHWISE_CONV_2D",
+            23: "RESIZE_BILINEAR", 56: "ARG_MAX", 22: "RESHAPE", 6: "DEQUANTIZE", 114: "QUANTIZE"}
+_ACT = {0: None, 1: "relu", 3: "relu6"}
+
+
+class _Table:
+    """A flatbuffer table: ``field(i)`` gives the absolute position of field i, or None."""
+
+    __slots__ = ("buf", "pos", "vt", "vtlen")
+
+    def __init__(self, buf: bytes, pos: int):
+        self.buf, self.pos = buf, pos
+        self.vt = pos - struct.unpack_from("<i", buf, pos)[0]
+        self.vtlen = struct.unpack_from("<H", buf, self.vt)[0]
+
+    def field(self, i: int) -> int | None:
+        o = 4 + 2 * i
+        if o >= self.vtlen:
+            return None
+        off = struct.unpack_from("<H", self.buf, self.vt + o)[0]
+        return self.pos + off if off else None
+
+    def scalar(self, i: int, fmt: str, default=0):
+        p = self.field(i)
+        return struct.unpack_from("<" + fmt, self.buf, p)[0] if p is not None else default
+
+    def _target(self, i: int) -> int | None:
+        p = self.field(i)
+        return None if p is None else p + struct.unpack_from("<I", self.buf, p)[0]
+
+    def table(self, i: int) -> "_Table | None":
+        t = self._target(i)
+        return None if t is None else _Table(self.buf, t)
+
+    def vector(self, i: int, dtype) -> np.ndarray:
+        t = self._target(i)
+        if t is None:
+            return np.zeros(0, dtype)
+        n = struct.unpack_from("<I", self.buf, t)[0]
+        return np.frombuffer(self.buf, dtype=np.dtype(dtype).newbyteorder("<"), count=n, offset=t + 4)
+
+    def tables(self, i: int) -> list["_Table"]:
+        t = self._target(i)
+        if t is None:
+            return []
+        n = struct.unpack_from("<I", self.buf, t)[0]
+        out = []
+        for k in range(n):
+            e = t + 4 + 4 * k
+            out.append(_Table(self.buf, e + struct.unpack_from("<I", self.buf, e)[0]))
+        return out
+
+    def string(self, i: int) -> str:
+        t = self._target(i)
+        if t is None:
+            return ""
+        n = struct.unpack_from("<I", self.buf, t)[0]
+        return self.buf[t + 4 : t + 4 + n].decode("utf-8")
+
+
+@dataclass
+class QTensor:
+    """One tensor of the graph. ``data`` is the raw constant (None for activations)."""
+
+    index: int
+    name: str
+    shape: tuple[int, ...]
+    dtype: type
+    scale: np.ndarray
+    zero_point: np.ndarray
+    data: np.ndarray | None
+
+    def dequantized(self) -> np.ndarray:
+        """float32 values of a constant tensor (weights: uint8, biases: int32)."""
+        if self.data is None:
+            raise ValueError(f"tensor {self.name} is not a constant")
+        q = self.data.astype(np.float32)
+        if self.scale.size == 0:
+            return q
+        dim = 0 if self.scale.size > 1 else None
+        s = self.scale.astype(np.float32)
+        z = self.zero_point.astype(np.float32)
+        if dim is not None:
+            shp = [1] * q.ndim
+            shp[0] = -1
+            s, z = s.reshape(shp), z.reshape(shp)
+        return (q - z) * s
+
+
+@dataclass
+class Op:
+    kind: str
+    inputs: list[int]
+    outputs: list[int]
+    options: dict = field(default_factory=dict)
+
+
+@dataclass
+class TFLiteModel:
+    tensors: list[QTensor]
+    ops: list[Op]
+    inputs: list[int]
+    outputs: list[int]
+
+    def by_name(self, name: str) -> QTensor:
+        for t in self.tensors:
+            if t.name == name:
+                return t
+        raise KeyError(name)
+
+
+def _options(kind: str, t: _Table | None) -> dict:
+    if t is None:
+        return {}
+    if kind == "CONV_2D":
+        return dict(padding="SAME" if t.scalar(0, "b") == 0 else "VALID", stride=(t.scalar(2, "i", 1), t.scalar(1, "i", 1)),
+                    act=_ACT.get(t.scalar(3, "b")), dilation=(t.scalar(5, "i", 1), t.scalar(4, "i", 1)))
+    if kind == "DEPTHWISE_CONV_2D":
+        return dict(padding="SAME" if t.scalar(0, "b") == 0 else "VALID", stride=(t.scalar(2, "i", 1), t.scalar(1, "i", 1)),
+                    multiplier=t.scalar(3, "i", 1), act=_ACT.get(t.scalar(4, "b")),
+                    dilation=(t.scalar(6, "i", 1), t.scalar(5, "i", 1)))
+    if kind == "RESIZE_BILINEAR":
+        return dict(align_corners=bool(t.scalar(2, "B")), half_pixel_centers=bool(t.scalar(3, "B")))
+    if kind == "AVERAGE_POOL_2D":
+        return dict(padding="SAME" if t.scalar(0, "b") == 0 else "VALID", stride=(t.scalar(2, "i", 1), t.scalar(1, "i", 1)),
+                    filter=(t.scalar(4, "i", 1), t.scalar(3, "i", 1)), act=_ACT.get(t.scalar(5, "b")))
+    if kind in ("ADD", "CONCATENATION"):
+        return dict(act=_ACT.get(t.scalar(0 if kind == "ADD" else 1, "b")), axis=t.scalar(0, "i") if kind == "CONCATENATION" else None)
+    return {}
+
+
+def read_tflite(path: str | Path) -> TFLiteModel:
+    """Parse a TFLite flatbuffer (schema v3) into tensors and operators."""
+    path = Path(path)
+    try:
+        buf = path.read_bytes()
+    except OSError as e:
+        raise InputError(f"cannot read TFLite model {path}: {e.strerror}") from None
+    if len(buf) < 8 or buf[4:8] != b"TFL3":
+        raise InputError(f"{path} is not a TFLite flatbuffer (no TFL3 identifier)")
+    model = _Table(buf, struct.unpack_from("<I", buf, 0)[0])
+    buffers = [b.vector(0, np.uint8) for b in model.tables(4)]
+    codes = []
+    for c in model.tables(1):
+        code = max(int(c.scalar(0, "b")), int(c.scalar(3, "i")))
+        codes.append(_BUILTIN.get(code, f"OP{code}"))
+    sub = model.tables(2)[0]
+    tensors = []
+    for i, t in enumerate(sub.tables(0)):
+        shape = tuple(int(s) for s in t.vector(0, np.int32))
+        dtype = _TYPES.get(int(t.scalar(1, "b")), np.uint8)
+        q = t.table(4)
+        scale = q.vector(2, np.float32).copy() if q else np.zeros(0, np.float32)
+        zp = q.vector(3, np.int64).copy() if q else np.zeros(0, np.int64)
+        raw = buffers[t.scalar(2, "I")] if t.scalar(2, "I") < len(buffers) else np.zeros(0, np.uint8)
+        data = raw.view(dtype).reshape(shape).copy() if raw.size else None
+        tensors.append(QTensor(i, t.string(3), shape, dtype, scale, zp, data))
+    ops = []
+    for o in sub.tables(3):
+        kind = codes[o.scalar(0, "I")]
+        ops.append(Op(kind, [int(x) for x in o.vector(1, np.int32)], [int(x) for x in o.vector(2, np.int32)],
+                      _options(kind, o.table(4))))
+    return TFLiteModel(tensors, ops, [int(x) for x in sub.vector(1, np.int32)], [int(x) for x in sub.vector(2, np.int32)])
+
+
+def file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+# --- mapping onto stillwave.segment.net.DeepLabV3MobileNetV2 ------------------------------
+
+def _conv_weight(t: QTensor, depthwise: bool) -> np.ndarray:
+    w = t.dequantized()  # TFLite: conv (O, kh, kw, I); depthwise (1, kh, kw, C)
+    if depthwise:
+        return np.ascontiguousarray(w.transpose(3, 0, 1, 2))  # (C, 1, kh, kw)
+    return np.ascontiguousarray(w.transpose(0, 3, 1, 2))  # (O, I, kh, kw)
+
+
+def state_dict_from_tflite(path: str | Path, *, check_sha256: bool = True) -> tuple[dict[str, np.ndarray], dict]:
+    """Weights for ``DeepLabV3MobileNetV2`` (float32 numpy arrays by parameter name) and the
+    graph facts the network relies on (strides, dilations, align_corners), checked against
+    the flatbuffer, plus the activation quantisation of each layer output (for the
+    quantisation-simulating reference mode used to compare with the TFLite runtime)."""
+    if check_sha256 and file_sha256(path) != ADE20K_SHA256:
+        raise InputError(f"{path} is not the expected ADE20K model (sha256 mismatch); see shared/models/SOURCE.md")
+    m = read_tflite(path)
+    convs = [op for op in m.ops if op.kind in ("CONV_2D", "DEPTHWISE_CONV_2D")]
+    sd: dict[str, np.ndarray] = {}
+    facts: dict = {"layers": {}, "act_quant": {}}
+
+    def put(prefix: str, op: Op) -> None:
+        w, b = m.tensors[op.inputs[1]], m.tensors[op.inputs[2]]
+        sd[prefix + ".weight"] = _conv_weight(w, op.kind == "DEPTHWISE_CONV_2D")
+        sd[prefix + ".bias"] = b.dequantized().astype(np.float32)
+        out = m.tensors[op.outputs[0]]
+        facts["layers"][prefix] = {k: op.options.get(k) for k in ("stride", "dilation", "padding", "act")}
+        facts["act_quant"][prefix] = (float(out.scale[0]), int(out.zero_point[0]))
+
+    name_of = {}
+    for op in convs:
+        wname = m.tensors[op.inputs[1]].name
+        name_of[wname.split("/weights_quant")[0].split("/Conv2D_bias")[0]] = op
+    # Backbone.
+    put("backbone.stem", name_of["MobilenetV2/Conv"])
+    put("backbone.blocks.0.dw", name_of["MobilenetV2/expanded_conv/depthwise"])
+    put("backbone.blocks.0.project", name_of["MobilenetV2/expanded_conv/project"])
+    for i in range(1, 17):
+        base = f"MobilenetV2/expanded_conv_{i}"
+        put(f"backbone.blocks.{i}.expand", name_of[base + "/expand"])
+        put(f"backbone.blocks.{i}.dw", name_of[base + "/depthwise"])
+        put(f"backbone.blocks.{i}.project", name_of[base + "/project"])
+    # ASPP (image pooling + 1x1) and decoder.
+    put("aspp.pool_conv", name_of["image_pooling"])
+    put("aspp.conv0", name_of["aspp0"])
+    put("aspp.project", name_of["concat_projection"])
+    put("decoder.feature_proj", name_of["decoder/feature_projection0"])
+    put("decoder.dw0", name_of["decoder/decoder_conv0_depthwise"])
+    put("decoder.pw0", name_of["decoder/decoder_conv0_pointwise"])
+    put("decoder.dw1", name_of["decoder/decoder_conv1_depthwise"])
+    put("decoder.pw1", name_of["decoder/decoder_conv1_pointwise"])
+    put("classifier", name_of["logits/semantic"])
+    facts["resize"] = [op.options for op in m.ops if op.kind == "RESIZE_BILINEAR"]
+    facts["low_level_tensor"] = m.tensors[name_of["decoder/feature_projection0"].inputs[0]].name
+    # Residual adds and the input quantisation, for the reference mode.
+    facts["add_quant"] = {m.tensors[op.outputs[0]].name: (float(m.tensors[op.outputs[0]].scale[0]), int(m.tensors[op.outputs[0]].zero_point[0]))
+                          for op in m.ops if op.kind == "ADD"}
+    inp = m.tensors[m.inputs[0]]
+    facts["input_quant"] = (float(inp.scale[0]), int(inp.zero_point[0]))
+    return sd, facts

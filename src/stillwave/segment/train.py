@@ -1,0 +1,285 @@
+"""Fine-tune the water head of the ADE20K DeepLab on synthetic composites and pseudo-labelled
+real photos (paper supplemental, "Dataset for water segmentation"). Resumable.
+
+    python -m stillwave.segment.train --cache CACHE --minutes 50
+
+Stages (each skips what CACHE already holds, so an interrupted run picks up where it was):
+  1. pseudo-labels: the original model's confident water / not-water on every real photo;
+  2. composites: N synthetic pairs rendered by stillwave.render (plus held-out ones for the bench);
+  3. training: half the batches synthetic, half real (the paper trains the same number of
+     iterations on each), checkpointing every few minutes; --minutes bounds this run's wall time;
+  4. export: float16 safetensors into src/stillwave/weights with sha256, command and commit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[3]
+DEFAULT_TFLITE = REPO / ".." / "shared" / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
+
+
+def _log(msg: str) -> None:
+    print(time.strftime("%H:%M:%S"), msg, flush=True)
+
+
+def _save_npz(path: Path, **arrs) -> None:
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, **arrs)
+    os.replace(tmp, path)
+
+
+# --- stage 1: pseudo-labels ------------------------------------------------------------------
+def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 1024) -> list[Path]:
+    from .build import build_water_from_tflite
+    from .data import load_small, pseudo_label
+    from .infer import NetPredictor, PatchSettings, water_probability
+
+    out_dir = cache / "pseudo"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    teacher = None
+    done = []
+    for i, p in enumerate(photos):
+        f = out_dir / f"{i:03d}_{p.stem[:40]}.npz"
+        if not f.exists():
+            if teacher is None:
+                teacher = NetPredictor(build_water_from_tflite(tflite))
+            img = load_small(p, longest)
+            prob = water_probability(img, teacher, settings=PatchSettings(max_edge=longest)).prob
+            lab = pseudo_label(prob)
+            _save_npz(f, image=img, label=lab, source=str(p))
+            _log(f"pseudo {p.name}: water {float((lab == 1).mean()):.3f} ignored {float((lab == 255).mean()):.3f}")
+        done.append(f)
+    return done
+
+
+# --- stage 2: composites ---------------------------------------------------------------------
+def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size: int, seed: int) -> list[Path]:
+    from .data import load_small, make_composite
+
+    out_dir = cache / f"synth_{split}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    skies = None
+    files = []
+    t0 = time.time()
+    for i in range(n):
+        f = out_dir / f"{i:05d}.npz"
+        if not f.exists():
+            if skies is None:
+                skies = [load_small(p, 768) for p in photos]
+            rng = np.random.default_rng([seed, i])
+            sky = skies[int(rng.integers(len(skies)))]
+            obj = skies[int(rng.integers(len(skies)))]
+            img, lab = make_composite(sky, rng, size, objects=obj)
+            _save_npz(f, image=img, label=lab)
+            if i % 50 == 0:
+                _log(f"composite {split} {i}/{n} ({time.time() - t0:.0f} s)")
+        files.append(f)
+    return files
+
+
+# --- stage 3: training -----------------------------------------------------------------------
+class Sampler:
+    """Random crops with flips and mild colour jitter from cached (image, label) pairs."""
+
+    def __init__(self, files: list[Path], crop: int, rng: np.random.Generator, *, scale=(0.5, 1.0)):
+        self.items = []
+        for f in files:
+            z = np.load(f)
+            self.items.append((z["image"], z["label"]))
+        self.crop, self.rng, self.scale = crop, rng, scale
+
+    def sample(self) -> tuple[np.ndarray, np.ndarray]:
+        img, lab = self.items[int(self.rng.integers(len(self.items)))]
+        h, w = lab.shape
+        c = self.crop
+        s = self.rng.uniform(*self.scale) * min(h, w)
+        s = max(min(s, min(h, w)), 16)
+        y, x = int(self.rng.uniform(0, h - s + 1)), int(self.rng.uniform(0, w - s + 1))
+        im = cv2.resize(img[y : y + int(s), x : x + int(s)], (c, c), interpolation=cv2.INTER_AREA)
+        lb = cv2.resize(lab[y : y + int(s), x : x + int(s)], (c, c), interpolation=cv2.INTER_NEAREST)
+        if self.rng.random() < 0.5:
+            im, lb = im[:, ::-1], lb[:, ::-1]
+        im = im.astype(np.float32) * self.rng.uniform(0.8, 1.2, 3) + self.rng.uniform(-15, 15)
+        return np.clip(im, 0, 255), lb
+
+    def batch(self, n: int):
+        import torch
+
+        ims, lbs = zip(*(self.sample() for _ in range(n)))
+        x = torch.from_numpy(np.stack(ims)).permute(0, 3, 1, 2).sub(128.0).div(128.0).contiguous()
+        y = torch.from_numpy(np.stack(lbs).astype(np.int64))
+        return x, y
+
+
+def _loss(net, x, y):
+    import torch
+    import torch.nn.functional as F
+
+    from .net import tf_resize_bilinear
+
+    logit = tf_resize_bilinear(net(x), x.shape[-2:])[:, 0]
+    valid = y != 255
+    if not bool(valid.any()):
+        return logit.sum() * 0.0
+    return F.binary_cross_entropy_with_logits(logit[valid], y[valid].float())
+
+
+def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, minutes: float, max_steps: int,
+          batch: int, crop: int, lr: float, freeze_blocks: int, seed: int) -> Path:
+    import torch
+
+    from .build import build_water_from_tflite
+
+    torch.set_num_threads(1)
+    torch.manual_seed(seed)
+    ckpt = cache / "checkpoint.pt"
+    net = build_water_from_tflite(tflite)
+    # The early, high-resolution layers are kept as ADE20K trained them (cheaper, less overfitting).
+    frozen = [net.deeplab.backbone.stem, *net.deeplab.backbone.blocks[:freeze_blocks]]
+    for m in frozen:
+        for p in m.parameters():
+            p.requires_grad_(False)
+    params = [p for p in net.parameters() if p.requires_grad]
+    opt = torch.optim.AdamW(params, lr=lr, weight_decay=1e-4)
+    step, rng_state = 0, None
+    if ckpt.exists():
+        st = torch.load(ckpt, weights_only=False)  # our own file, written below
+        net.load_state_dict(st["net"])
+        opt.load_state_dict(st["opt"])
+        step, rng_state = st["step"], st["rng"]
+        _log(f"resumed from {ckpt} at step {step}")
+    rng = np.random.default_rng(seed)
+    if rng_state is not None:
+        rng.bit_generator.state = rng_state
+    s_real = Sampler(real, crop, rng, scale=(0.35, 1.0))
+    s_syn = Sampler(synth, crop, rng, scale=(0.6, 1.0))
+    net.train()
+    t_end = time.time() + minutes * 60
+    t_save = time.time()
+    losses = []
+    log_f = open(cache / "train_log.jsonl", "a")
+
+    def save():
+        tmp = ckpt.with_suffix(".tmp")
+        torch.save({"net": net.state_dict(), "opt": opt.state_dict(), "step": step, "rng": rng.bit_generator.state}, tmp)
+        os.replace(tmp, ckpt)
+
+    while step < max_steps and time.time() < t_end:
+        # Cosine decay over max_steps, so a resumed or longer run continues the same schedule.
+        for g in opt.param_groups:
+            g["lr"] = lr * (0.1 + 0.9 * 0.5 * (1 + np.cos(np.pi * min(step / max_steps, 1.0))))
+        src = s_syn if step % 2 == 0 else s_real
+        x, y = src.batch(batch)
+        loss = _loss(net, x, y)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(float(loss))
+        step += 1
+        if step % 10 == 0:
+            rec = {"step": step, "loss": float(np.mean(losses[-10:])), "lr": opt.param_groups[0]["lr"], "time": time.time()}
+            log_f.write(json.dumps(rec) + "\n")
+            log_f.flush()
+            _log(f"step {step} loss {rec['loss']:.4f}")
+        if time.time() - t_save > 240:
+            save()
+            t_save = time.time()
+    save()
+    _log(f"stopped at step {step} ({'max steps' if step >= max_steps else 'time budget'}); checkpoint {ckpt}")
+    return ckpt
+
+
+# --- stage 4: export -------------------------------------------------------------------------
+def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
+    import torch
+
+    from .build import save_water_weights
+    from .net import WaterNet
+
+    st = torch.load(cache / "checkpoint.pt", weights_only=False)
+    net = WaterNet()
+    net.load_state_dict(st["net"])
+    sha = save_water_weights(net, out)
+    try:
+        commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+        dirty = bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "src/stillwave/segment"],
+                                    capture_output=True, text=True).stdout.strip())
+    except Exception:
+        commit, dirty = "unknown", True
+    rec = {
+        "file": out.name,
+        "sha256": sha,
+        "bytes": out.stat().st_size,
+        "dtype": "float16",
+        "architecture": "stillwave.segment.net.WaterNet (DeepLabV3+ MobileNetV2, OS16, water head over ADE20K classes 22, 27)",
+        "origin": "fine-tuned from deeplabv3_mnv2_ade20k_uint8.tflite (mlcommons/mobile_models, Apache-2.0); see segment_NOTICE",
+        "command": "python -m stillwave.segment.train " + " ".join(argv),
+        "git_commit": commit,
+        "code_modified_since_commit": dirty,
+        "steps": int(st["step"]),
+        **info,
+    }
+    (out.with_suffix(".json")).write_text(json.dumps(rec, indent=2) + "\n", encoding="utf-8")
+    _log(f"exported {out} ({rec['bytes']} bytes, sha256 {sha})")
+    return sha
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = argparse.ArgumentParser(prog="python -m stillwave.segment.train", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cache", type=Path, required=True, help="folder for pseudo-labels, composites and the checkpoint")
+    ap.add_argument("--tflite", type=Path, default=DEFAULT_TFLITE, help="the ADE20K model (shared/models)")
+    ap.add_argument("--photos", type=Path, default=REPO / ".." / "shared" / "photos", help="folder of real photos")
+    ap.add_argument("--minutes", type=float, default=50.0, help="wall-time budget of the training stage in this run")
+    ap.add_argument("--max-steps", type=int, default=3000, help="length of the learning-rate schedule")
+    ap.add_argument("--synthetic", type=int, default=600, help="number of training composites")
+    ap.add_argument("--heldout", type=int, default=60, help="number of held-out composites (for the bench)")
+    ap.add_argument("--size", type=int, default=384, help="composite side in pixels")
+    ap.add_argument("--batch", type=int, default=4)
+    ap.add_argument("--crop", type=int, default=320)
+    ap.add_argument("--lr", type=float, default=2e-4)
+    ap.add_argument("--freeze-blocks", type=int, default=4, help="backbone blocks kept frozen (after the stem)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--stage", choices=["all", "pseudo", "data", "train", "export"], default="all")
+    ap.add_argument("--out", type=Path, default=REPO / "src" / "stillwave" / "weights" / "segment_water.safetensors")
+    a = ap.parse_args(argv)
+
+    from .data import registry_photos, shared_photos
+
+    a.cache.mkdir(parents=True, exist_ok=True)
+    shared = shared_photos(a.photos)
+    reg = registry_photos()
+    # Sky/shore sources: held-out composites use photos no training composite uses.
+    pool = shared + reg
+    held_src = pool[::7]
+    train_src = [p for p in pool if p not in held_src]
+    if a.stage == "pseudo":
+        make_pseudo(a.cache, a.tflite, train_src)
+        return 0
+    if a.stage in ("all", "data", "train"):
+        real = make_pseudo(a.cache, a.tflite, train_src)
+        synth = make_composites(a.cache, "train", a.synthetic, train_src, size=a.size, seed=a.seed)
+        make_composites(a.cache, "heldout", a.heldout, held_src, size=a.size, seed=a.seed + 1000)
+    if a.stage in ("all", "train"):
+        train(a.cache, a.tflite, real, synth, minutes=a.minutes, max_steps=a.max_steps, batch=a.batch, crop=a.crop,
+              lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed)
+    if a.stage in ("all", "export", "train"):
+        export(a.cache, a.out, argv, {"real_photos": len(train_src), "heldout_sky_photos": [p.name for p in held_src], "synthetic": a.synthetic, "crop": a.crop,
+                                      "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
+                                      "threads": 1})
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

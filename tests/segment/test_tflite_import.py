@@ -1,0 +1,80 @@
+"""The rebuilt network agrees with Google's TFLite runtime on the ADE20K model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stillwave.segment.tflite_import import read_tflite, state_dict_from_tflite
+
+
+def test_flatbuffer_reader_sees_the_graph(tflite_path):
+    m = read_tflite(tflite_path)
+    kinds = [op.kind for op in m.ops]
+    assert kinds.count("CONV_2D") + kinds.count("DEPTHWISE_CONV_2D") == 60  # stem, 17 blocks, ASPP 3, decoder 5, logits
+    assert kinds[-1] == "ARG_MAX"
+    assert m.tensors[m.inputs[0]].shape == (1, 512, 512, 3)
+    # The atrous blocks of the output-stride-16 backbone.
+    dil = [op.options["dilation"] for op in m.ops if op.kind == "DEPTHWISE_CONV_2D"]
+    assert dil.count((2, 2)) == 3
+
+
+def test_state_dict_fits_the_network(tflite_path):
+    import torch
+
+    from stillwave.segment.net import DeepLabV3MobileNetV2
+
+    sd, facts = state_dict_from_tflite(tflite_path)
+    net = DeepLabV3MobileNetV2()
+    ours = net.state_dict()
+    assert set(sd) == set(ours)
+    for k, v in sd.items():
+        assert tuple(v.shape) == tuple(ours[k].shape), k
+    assert all(not r["align_corners"] and not r["half_pixel_centers"] for r in facts["resize"])
+    assert facts["low_level_tensor"] == "MobilenetV2/expanded_conv_2/depthwise/Relu6"
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in sd.items()})
+
+
+def test_dequantisation_uses_scale_and_zero_point(tflite_path):
+    m = read_tflite(tflite_path)
+    t = m.by_name("MobilenetV2/Conv/weights_quant/FakeQuantWithMinMaxVars")
+    w = t.dequantized()
+    q = t.data.astype(np.float32)
+    np.testing.assert_allclose(w, (q - t.zero_point[0]) * t.scale[0], rtol=1e-6)
+
+
+def test_rejects_a_file_that_is_not_tflite(tmp_path):
+    from stillwave.errors import InputError
+
+    f = tmp_path / "x.tflite"
+    f.write_bytes(b"not a model at all")
+    with pytest.raises(InputError):
+        read_tflite(f)
+
+
+@pytest.mark.slow
+def test_class_map_agrees_with_tflite_runtime(tflite_path, photo_paths):
+    litert = pytest.importorskip("ai_edge_litert.interpreter", reason="PyPI ai-edge-litert (dev extra) is not installed")
+    import torch
+    from PIL import Image
+
+    from stillwave.io import load_photo
+    from stillwave.segment.build import build_ade20k
+
+    net = build_ade20k(tflite_path)
+    it = litert.Interpreter(model_path=str(tflite_path), num_threads=1)
+    it.allocate_tensors()
+    ii, oi = it.get_input_details()[0]["index"], it.get_output_details()[0]["index"]
+    agree = []
+    for p in photo_paths:
+        im = np.asarray(Image.fromarray(load_photo(p)).resize((512, 512), Image.BILINEAR))
+        it.set_tensor(ii, im[None])
+        it.invoke()
+        ref = it.get_tensor(oi)[0]
+        x = torch.from_numpy((im.astype(np.float32) - 128) / 128).permute(2, 0, 1)[None]
+        with torch.inference_mode():
+            ours = net.upsample(net(x), (512, 512))[0].argmax(0).numpy()
+        agree.append(float((ours == ref).mean()))
+    # All photos have 512x512 pixels, so the mean is the share of all pixels.
+    assert np.mean(agree) >= 0.95, f"agreement {np.mean(agree):.4f} per photo {np.round(agree, 4)}"
+    assert min(agree) >= 0.90, f"worst photo agrees on {min(agree):.4f}"
