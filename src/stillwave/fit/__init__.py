@@ -1,0 +1,1 @@
+"""Estimating the render parameters from the photo (paper §4): energy, searches, colour solve."""

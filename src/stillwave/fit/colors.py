@@ -1,0 +1,93 @@
+"""Solving the 15 linear colour numbers (water colour and SH) given the geometry (DESIGN.md).
+
+For a fixed geometry the shading is C = (0.8 T + 0.2 Y.s) (F + (1 - F) o), per colour channel
+bilinear in the water colour o and the SH coefficients s. The wave realisation of a candidate
+differs from the photo's, so pixels are not matched one by one: both sides are reduced to
+alpha-weighted means over a grid of blocks, where the model's block mean is exactly bilinear in
+(o, s) through block means of T F, T (1 - F), F Y and (1 - F) Y. Alternating bounded linear
+least squares (o for fixed s, then s for fixed o) converges in a few sweeps, per channel.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from ..params import SPEC_BY_NAME, Params
+
+__all__ = ["ColorStats", "color_stats", "solve_colors"]
+
+_SH_ROWS = ("sh0", "sh1z", "sh1x", "sh1y")
+
+
+class ColorStats:
+    """Block statistics of one frame's components: everything the colour solve needs."""
+
+    def __init__(self, tf, t1f, fy, f1y, target, weight):
+        self.tf, self.t1f, self.fy, self.f1y = tf, t1f, fy, f1y  # (n, 3), (n, 3), (n, 4), (n, 4)
+        self.target = target  # (n, 3) block means of the photo
+        self.weight = weight  # (n,) sum of alpha per block
+
+
+def _block_mean(x: np.ndarray, w: np.ndarray, blocks: int) -> tuple[np.ndarray, np.ndarray]:
+    """x (h, w, k), w (h, w) -> (blocks^2, k) weighted means and (blocks^2,) weight sums."""
+    h, wd = w.shape
+    ys = np.linspace(0, h, blocks + 1).astype(int)
+    xs = np.linspace(0, wd, blocks + 1).astype(int)
+    sw = np.add.reduceat(np.add.reduceat(w, ys[:-1], 0), xs[:-1], 1).reshape(-1)
+    sx = np.add.reduceat(np.add.reduceat(x * w[..., None], ys[:-1], 0), xs[:-1], 1).reshape(-1, x.shape[-1])
+    return sx / np.maximum(sw, 1e-9)[:, None], sw
+
+
+def color_stats(comp, target: np.ndarray | None = None, *, blocks: int = 8) -> ColorStats:
+    """From :class:`stillwave.render.Components`; ``target`` (h, w, 3) float in [0, 1], default comp.photo."""
+    a = comp.alpha.astype(np.float64)
+    f = comp.fresnel.astype(np.float64)[..., None]
+    t = comp.tex.astype(np.float64)
+    y = comp.sh_basis.astype(np.float64)
+    p = (comp.photo if target is None else target).astype(np.float64)
+    stacked = np.concatenate([t * f, t * (1 - f), y * f, y * (1 - f), p], axis=-1)
+    m, w = _block_mean(stacked, a, blocks)
+    return ColorStats(m[:, 0:3], m[:, 3:6], m[:, 6:10], m[:, 10:14], m[:, 14:17], w)
+
+
+def _bounds():
+    oc = (SPEC_BY_NAME["oc_r"].lo, SPEC_BY_NAME["oc_r"].hi)
+    sh = [(SPEC_BY_NAME[f"{r}_r"].lo, SPEC_BY_NAME[f"{r}_r"].hi) for r in _SH_ROWS]
+    return oc, sh
+
+
+def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: float = 1e-3) -> Params:
+    """``base`` with its water colour and SH replaced by the least-squares solution for ``stats``.
+
+    Y00, Y1(z) and Y1(y) vary alike over a view of water (the reflected rays all point a little
+    above the horizon), so the SH part is ill-conditioned; ``ridge`` (relative to the data's
+    scale) pulls the SH coefficients weakly towards ``base``'s instead of to the box's corners.
+    """
+    ok = stats.weight > 1e-6 * max(stats.weight.max(), 1e-12)
+    if ok.sum() < 2:
+        return base
+    sw = np.sqrt(stats.weight[ok] / stats.weight[ok].sum())
+    tf, t1f, fy, f1y, tgt = stats.tf[ok], stats.t1f[ok], stats.fy[ok], stats.f1y[ok], stats.target[ok]
+    (olo, ohi), shb = _bounds()
+    lo = np.array([b[0] for b in shb])
+    hi = np.array([b[1] for b in shb])
+    oc = base.water_color.copy()
+    sh = base.sh.copy()
+    sh0 = base.sh
+    for _ in range(sweeps):
+        for c in range(3):
+            # s for fixed o:   m = 0.8 (tf + o t1f) + 0.2 (fy + o f1y) . s
+            a = 0.2 * (fy + oc[c] * f1y) * sw[:, None]
+            b = (tgt[:, c] - 0.8 * (tf[:, c] + oc[c] * t1f[:, c])) * sw
+            mu = np.sqrt(ridge * float(np.mean(np.sum(a * a, 0))))
+            a = np.vstack([a, mu * np.eye(4)])
+            b = np.concatenate([b, mu * sh0[:, c]])
+            sh[:, c] = lsq_linear(a, b, bounds=(lo, hi), method="bvls").x
+            # o for fixed s:   m = [0.8 tf + 0.2 fy.s] + o [0.8 t1f + 0.2 f1y.s]
+            r0 = 0.8 * tf[:, c] + 0.2 * fy @ sh[:, c]
+            r1 = 0.8 * t1f[:, c] + 0.2 * f1y @ sh[:, c]
+            den = float(np.sum((sw * r1) ** 2))
+            if den > 1e-12:
+                oc[c] = float(np.clip(np.sum(sw**2 * r1 * (tgt[:, c] - r0)) / den, olo, ohi))
+    return base.with_colors(oc, sh)

@@ -1,0 +1,153 @@
+"""The energy of paper §4.1: E = DISTS(render, photo) + lambda * Hellinger(HSV 24x8x8), lambda = 1.
+
+Both images are the crop of the water's bounding box resized to a square (256 x 256 for the
+full energy); the candidate is rendered with the full photo's camera restricted to that crop
+(the renderer's ``window``) and with a fixed wave seed and time, so a parameter set's energy is
+deterministic. The target is the renderer's own resampling of the photo over that window, so
+pixels without water are identical in both images.
+
+Variants (:data:`VARIANTS`) trade fidelity for speed; ``full`` is the paper's. The cheap ones
+render smaller, with a coarser FFT grid, and run fewer or smaller VGG stages; bench/fit.py
+measures how well each ranks candidates like ``full`` (Spearman) and how fast it is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import NoWaterError
+from ..params import Params
+from .colors import color_stats, solve_colors
+from .dists import DISTS, Backbone, load_backbone
+from .histogram import hsv_histograms, hellinger
+
+__all__ = ["EnergyVariant", "VARIANTS", "Energy", "water_window", "EnergyTerms"]
+
+#: lambda of the paper: weight of the colour term.
+LAMBDA = 1.0
+#: Wave seed and time of every energy evaluation within a fit (fixed: deterministic energies).
+SEARCH_SEED = 0
+SEARCH_TIME = 0.0
+
+
+@dataclass(frozen=True)
+class EnergyVariant:
+    name: str
+    size: int  #: render (and histogram) resolution, square
+    grid: int  #: FFT grid of the renderer
+    stages: int = 5  #: VGG stages used by DISTS
+    dists_size: int | None = None  #: DISTS input resolution (None: ``size``)
+    march_steps: int = 32
+
+
+VARIANTS: dict[str, EnergyVariant] = {
+    "full": EnergyVariant("full", 256, 256, 5, None),
+    "cheap": EnergyVariant("cheap", 128, 128, 5, 64),
+    "cheap128": EnergyVariant("cheap128", 128, 128, 3, 128),
+    "tiny": EnergyVariant("tiny", 64, 128, 5, 64, march_steps=16),
+}
+
+
+@dataclass(frozen=True)
+class EnergyTerms:
+    energy: np.ndarray  #: (B,) E_T + lambda E_C
+    dists: np.ndarray  #: (B,) E_T
+    hist: np.ndarray  #: (B,) E_C
+
+
+def water_window(mask: np.ndarray, threshold: int = 128) -> tuple[float, float, float, float]:
+    """Bounding box (x0, y0, x1, y1) of the water (mask >= threshold), normalised image coordinates."""
+    if mask.ndim != 2:
+        raise ValueError(f"mask must be (H, W), got {mask.shape}")
+    ys, xs = np.nonzero(mask >= threshold)
+    if len(xs) == 0:
+        raise NoWaterError("the mask has no water (no pixel >= 128): nothing to fit")
+    h, w = mask.shape
+    return (xs.min() / w, ys.min() / h, (xs.max() + 1) / w, (ys.max() + 1) / h)
+
+
+class Energy:
+    """The energy of one scene for one :class:`EnergyVariant`.
+
+    ``images``: :class:`stillwave.render.SceneImages` of the full frame. ``target``: optional
+    (h, w, 3) uint8 image to compare with instead of the photo's crop (tests).
+    ``solve_colors``: render each candidate's components and replace its 15 colour numbers by
+    the least-squares solution before scoring (the search then only explores the geometry).
+    """
+
+    def __init__(
+        self,
+        images,
+        variant: str | EnergyVariant = "full",
+        *,
+        backbone: Backbone | None = None,
+        seed: int = SEARCH_SEED,
+        time: float = SEARCH_TIME,
+        window: Sequence[float] | None = None,
+        lam: float = LAMBDA,
+    ):
+        from ..render import RenderSettings, render_components
+
+        self.variant = VARIANTS[variant] if isinstance(variant, str) else variant
+        v = self.variant
+        self.window = tuple(window) if window is not None else water_window(images.mask)
+        self.images = _fit_resolution(images, self.window, v.size)
+        self.settings = RenderSettings(grid=v.grid, seed=seed, march_steps=v.march_steps)
+        self.time = float(time)
+        self.lam = lam
+        self.backbone = backbone if backbone is not None else load_backbone()
+        comp = render_components(self.images, Params(), self.time, size=(v.size, v.size), window=self.window, settings=self.settings)
+        self.target = np.clip(np.rint(comp.photo * 255.0), 0, 255).astype(np.uint8)
+        self.dists = DISTS(self.target, self.backbone, stages=v.stages, size=v.dists_size)
+        self._target_hist = hsv_histograms(self.target)[0]
+
+    @property
+    def metric_name(self) -> str:
+        return self.dists.name
+
+    # --- rendering -------------------------------------------------------------------------
+    def render(self, params: Sequence[Params]) -> np.ndarray:
+        """(B, s, s, 3) uint8 frames of the given parameter sets (colours as given)."""
+        from ..render import render_batch
+
+        s = self.variant.size
+        return render_batch(self.images, list(params), self.time, size=(s, s), window=self.window, settings=self.settings)
+
+    def render_solved(self, params: Sequence[Params]) -> tuple[np.ndarray, list[Params]]:
+        """Frames with each set's colours solved by least squares, and the solved sets."""
+        from ..render import render_components
+
+        s = self.variant.size
+        frames = np.empty((len(params), s, s, 3), dtype=np.uint8)
+        out = []
+        for i, p in enumerate(params):
+            comp = render_components(self.images, p, self.time, size=(s, s), window=self.window, settings=self.settings)
+            q = solve_colors(color_stats(comp, self.target.astype(np.float32) / 255.0), p)
+            frames[i] = np.clip(np.rint(comp.shade(q) * 255.0), 0, 255).astype(np.uint8)
+            out.append(q)
+        return frames, out
+
+    # --- scoring ---------------------------------------------------------------------------
+    def score(self, frames: np.ndarray) -> EnergyTerms:
+        d = self.dists(frames)
+        h = hellinger(hsv_histograms(frames), self._target_hist)
+        return EnergyTerms(d + self.lam * h, d, h)
+
+    def __call__(self, params: Sequence[Params] | Params, *, solve: bool = False) -> EnergyTerms:
+        ps = [params] if isinstance(params, Params) else list(params)
+        frames = self.render_solved(ps)[0] if solve else self.render(ps)
+        return self.score(frames)
+
+
+def _fit_resolution(images, window, size: int):
+    """Downscale the full frame so the window covers about 2x the render size (cheaper, no aliasing)."""
+    w, h = images.size
+    x0, y0, x1, y1 = window
+    cw, ch = (x1 - x0) * w, (y1 - y0) * h
+    scale = min(1.0, 2.0 * size / max(cw, ch))
+    if scale >= 0.999:
+        return images
+    return images.resized(max(16, int(round(w * scale))), max(16, int(round(h * scale))))

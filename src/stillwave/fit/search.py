@@ -1,0 +1,266 @@
+"""The fit: search the render parameters of a scene within a time budget (paper §4, beyond).
+
+``estimate_params(images, config)`` runs the chosen search on the cheap energy over the 7
+geometry numbers (the 15 colour numbers solved by least squares for every candidate), or over
+all 22 as the paper does (``colors="search"``). Multi-start: a seeded Sobol screening picks
+starting points that differ in wind speed and camera height (the paper's ambiguity), each gets a
+run of the search. The final decision rescoring the best distinct candidates with the full
+energy, which is what the result reports.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..params import GEOMETRY_NAMES, PARAM_NAMES, Params
+from .energy import Energy
+from .evaluator import BudgetExhausted, Evaluator, IterationLog
+from .optimizers import OPTIMIZERS, make_optimizer
+
+__all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts"]
+
+#: Chosen by measurement (bench/fit.py, docs/FIT.md).
+DEFAULT_OPTIMIZER = "cmaes"
+_GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
+#: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
+_AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
+
+
+@dataclass
+class FitConfig:
+    optimizer: str = DEFAULT_OPTIMIZER
+    budget_seconds: float | None = 60.0  #: wall seconds for everything, final rescoring included
+    max_evals: int | None = None  #: or an evaluation budget (the search alone)
+    seed: int = 0
+    variant: str = "cheap"  #: energy of the search
+    final_variant: str | None = "full"  #: energy of the final decision (None: skip)
+    colors: str = "solve"  #: "solve" (least squares, search the 7 geometry numbers) or "search" (all 22)
+    screen: int = 32  #: Sobol screening points for the multi-start (0: none)
+    n_starts: int = 3
+    rescore_top: int = 4  #: distinct best candidates rescored with the final energy
+    optimizer_options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"unknown optimizer {self.optimizer!r}; choose from {', '.join(OPTIMIZERS)}")
+        if self.colors not in ("solve", "search"):
+            raise ValueError(f"colors must be solve or search, got {self.colors!r}")
+
+
+@dataclass
+class FitResult:
+    params: Params
+    energy: float  #: final energy (final_variant's, or the search's when final_variant is None)
+    dists: float
+    hist: float
+    search_energy: float  #: best energy of the search (its own variant)
+    evals: int
+    seconds: float
+    search_seconds: float
+    history: list[IterationLog]
+    metric: str
+    variant: str
+    final_variant: str | None
+    terminated: bool
+    interrupted: bool = False
+
+
+class GeometryProblem:
+    """A :class:`~stillwave.fit.evaluator.Problem` over unit vectors of the geometry (or all 22)."""
+
+    def __init__(self, energy: Energy, base: Params, colors: str = "solve", keep: int = 64):
+        self.energy = energy
+        self.base = base
+        self.colors = colors
+        self.dim = len(GEOMETRY_NAMES) if colors == "solve" else len(PARAM_NAMES)
+        self._base_u = base.to_unit()
+        self.keep = keep
+        self.best: list[tuple[float, np.ndarray, Params]] = []  # sorted (energy, x, params)
+
+    def to_params(self, x: np.ndarray) -> Params:
+        if self.colors == "search":
+            return Params.from_unit(x)
+        u = self._base_u.copy()
+        u[_GEOM_IDX] = x
+        return Params.from_unit(u)
+
+    def to_unit(self, p: Params) -> np.ndarray:
+        u = p.to_unit()
+        return u[_GEOM_IDX] if self.colors == "solve" else u
+
+    def render(self, x: np.ndarray):
+        ps = [self.to_params(xi) for xi in x]
+        if self.colors == "solve":
+            frames, ps = self.energy.render_solved(ps)
+        else:
+            frames = self.energy.render(ps)
+        return frames, ps, np.array(x)
+
+    def score(self, rendered) -> np.ndarray:
+        frames, ps, x = rendered
+        e = self.energy.score(frames).energy
+        for ei, xi, pi in zip(e, x, ps):
+            if len(self.best) < self.keep or ei < self.best[-1][0]:
+                self.best.append((float(ei), xi.copy(), pi))
+                self.best.sort(key=lambda t: t[0])
+                del self.best[self.keep :]
+        return e
+
+    def distinct_best(self, n: int, min_dist: float = 0.05) -> list[tuple[float, np.ndarray, Params]]:
+        out: list[tuple[float, np.ndarray, Params]] = []
+        for cand in self.best:
+            if all(np.max(np.abs(cand[1] - o[1])) >= min_dist for o in out):
+                out.append(cand)
+            if len(out) >= n:
+                break
+        return out
+
+
+def pick_starts(x: np.ndarray, f: np.ndarray, n: int, dims: Sequence[int], min_dist: float = 0.2) -> np.ndarray:
+    """Up to n of the best points, pairwise at least ``min_dist`` apart in ``dims`` (unit coords)."""
+    chosen: list[int] = []
+    for i in np.argsort(f, kind="stable"):
+        if not np.isfinite(f[i]):
+            break
+        if all(np.linalg.norm(x[i, list(dims)] - x[j, list(dims)]) >= min_dist for j in chosen):
+            chosen.append(int(i))
+        if len(chosen) >= n:
+            break
+    return x[chosen]
+
+
+def estimate_params(
+    images,
+    config: FitConfig = FitConfig(),
+    *,
+    start: Params | None = None,
+    extra_starts: Sequence[Params] = (),
+    backbone=None,
+    on_iteration: Callable[[IterationLog], None] | None = None,
+    on_best: Callable[[Params, float], None] | None = None,
+    evals_offset: int = 0,
+    seconds_offset: float = 0.0,
+    energies: tuple[Energy, Energy | None] | None = None,
+    t_start: float | None = None,
+) -> FitResult:
+    """Fit the parameters of the scene in ``images`` (:class:`stillwave.render.SceneImages`).
+
+    ``start``: the initial parameter set (default: the defaults); it is always one start.
+    ``extra_starts``: more starting sets (e.g. the best of an interrupted fit, for --resume).
+    ``on_best(params, energy)``: called when the search improves (cheap energy).
+    ``t_start``: ``time.perf_counter()`` when the budget started (default: now), so a caller's
+    loading and set-up count against ``budget_seconds``.
+    A KeyboardInterrupt stops the search; the result is still returned, ``interrupted=True``.
+    """
+    from .dists import load_backbone
+
+    t0 = time.perf_counter() if t_start is None else t_start
+    start = start or Params()
+    backbone = backbone or load_backbone()
+    if energies is None:
+        cheap = Energy(images, config.variant, backbone=backbone)
+        final = Energy(images, config.final_variant, backbone=backbone) if config.final_variant else None
+    else:
+        cheap, final = energies
+    problem = GeometryProblem(cheap, start, config.colors)
+    rng = np.random.default_rng(config.seed)
+
+    # time for the final decision: rescore the top candidates with the full energy
+    reserve = 0.0
+    start_final = None
+    if final is not None:
+        ts = time.perf_counter()
+        start_final = final([start], solve=False)
+        t_full = time.perf_counter() - ts
+        reserve = 3 * t_full  # the final decision rescored as many candidates as time allows, at least one
+    search_seconds = None
+    if config.budget_seconds is not None:
+        search_seconds = max(1.0, config.budget_seconds - (time.perf_counter() - t0) - reserve)
+    # (the Evaluator's clock continues a resumed fit's seconds; its budget is this run's)
+
+    setup = time.perf_counter() - t0
+    ev = Evaluator(
+        problem,
+        max_evals=config.max_evals,
+        max_seconds=None if search_seconds is None else seconds_offset + setup + search_seconds,
+        evals_offset=evals_offset,
+        seconds_offset=seconds_offset + setup,
+    )
+    last_reported = [math.inf]
+
+    def iteration(log: IterationLog) -> None:
+        if problem.best and problem.best[0][0] < last_reported[0] and on_best:
+            last_reported[0] = problem.best[0][0]
+            on_best(problem.best[0][2], problem.best[0][0])
+        if on_iteration:
+            on_iteration(log)
+
+    ev.on_iteration = iteration
+    x_start = np.atleast_2d([problem.to_unit(p) for p in [start, *extra_starts]])
+    interrupted = False
+    try:
+        starts = x_start
+        if config.optimizer.startswith("cuckoo"):
+            pass  # the paper's search: random nests plus the given start(s), no screening
+        elif config.screen > 0:
+            from scipy.stats import qmc
+
+            pts = qmc.Sobol(problem.dim, scramble=True, seed=int(rng.integers(2**31 - 1))).random(config.screen)
+            pts = np.concatenate([x_start, pts])
+            f = np.full(len(pts), np.inf)
+            try:
+                for i in range(0, len(pts), 8):
+                    f[i : i + 8] = ev.evaluate(pts[i : i + 8])
+                    ev.end_iteration(algorithm="screen")
+            except BudgetExhausted:
+                pass
+            dims = _AMBIGUOUS if config.colors == "solve" else (PARAM_NAMES.index("windspeed"), PARAM_NAMES.index("height"))
+            starts = np.concatenate([x_start[1:], pick_starts(pts, f, config.n_starts, dims)])
+        opt = make_optimizer(config.optimizer, starts=starts, **config.optimizer_options)
+        opt.run(ev, rng)
+    except BudgetExhausted:
+        pass
+    except KeyboardInterrupt:
+        interrupted = True
+    search_time = time.perf_counter() - t0
+
+    best_cheap = problem.best[0] if problem.best else (math.inf, None, start)
+    chosen = best_cheap[2]
+    e, d, h = best_cheap[0], math.nan, math.nan
+    if final is not None and not interrupted:
+        # the start's full energy is known; rescore the best distinct candidates while time allows
+        chosen = start
+        e, d, h = (float(start_final.energy[0]), float(start_final.dists[0]), float(start_final.hist[0]))
+        deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
+        for k, (_, _, cand) in enumerate(problem.distinct_best(config.rescore_top)):
+            if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
+                break
+            ts = time.perf_counter()
+            terms = final([cand], solve=False)
+            t_full = time.perf_counter() - ts
+            if terms.energy[0] < e:
+                chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
+    elif final is None:
+        t = cheap([chosen])
+        e, d, h = float(t.energy[0]), float(t.dists[0]), float(t.hist[0])
+    return FitResult(
+        params=chosen,
+        energy=float(e),
+        dists=d,
+        hist=h,
+        search_energy=float(best_cheap[0]),
+        evals=ev.evals,
+        seconds=seconds_offset + time.perf_counter() - t0,
+        search_seconds=search_time,
+        history=ev.history,
+        metric=(final or cheap).metric_name,
+        variant=config.variant,
+        final_variant=config.final_variant if not interrupted else None,
+        terminated=ev.terminated,
+        interrupted=interrupted,
+    )
