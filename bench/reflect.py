@@ -1,0 +1,203 @@
+"""Benchmark of the reflection texture (issue 5): quality on the held-out synthetic set and the
+time and memory of a whole 4032×3024 photo.
+
+    python bench/reflect.py [--data data/reflect] [--weights W] [--repeat 3] [--8k]
+
+Quality: mean L1 on water pixels (values in [0, 1]) over the held-out pairs (split by source
+image), each with a fixed random mask (seed 1234), for the network, for the input patch itself
+taken as the texture (identity), and for the input blurred with the Gaussian that scores best
+(blur). Also what predicting at half and quarter resolution costs (the whole-photo path works
+at a reduced resolution). When DATA has no held-out shards, a held-out set is rendered first
+(seeded, into a temporary folder).
+
+Speed: a child process per size runs predict_reflection with the default settings on a
+4032×3024 photo with ~45% water (a warm-up on a small photo first), reporting the median and
+spread of --repeat runs and its peak resident memory. Prints one JSON object as its last line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+
+BLUR_SIGMAS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
+
+
+def _heldout(data: Path | None) -> tuple[np.ndarray, np.ndarray, str]:
+    from stillwave.reflect.dataset import generate, list_shards, load_shard
+
+    if data is not None and list_shards(data, "heldout"):
+        root, where = data, str(data)
+    else:
+        root = Path(tempfile.mkdtemp(prefix="stillwave-reflect-heldout-"))
+        generate(root, split="heldout", n_shards=4, shard_size=32, seed=0, log=None)
+        where = f"rendered now into {root} (seed 0)"
+    xs, ys = [], []
+    for p in list_shards(root, "heldout"):
+        x, y, _ = load_shard(p)
+        xs.append(x)
+        ys.append(y)
+    return np.concatenate(xs), np.concatenate(ys), where
+
+
+def _predict(net, x8: np.ndarray, m: np.ndarray, factor: int = 1, batch: int = 16) -> np.ndarray:
+    """(N, 224, 224, 3) float predictions; with factor > 1 the masked input is downscaled by it,
+    predicted, and the prediction upsampled back (bilinear)."""
+    import cv2
+    import torch
+
+    out = []
+    for i in range(0, len(x8), batch):
+        xb = x8[i : i + batch].astype(np.float32) / 255.0 * m[i : i + batch, ..., None]
+        if factor > 1:
+            s = 224 // factor
+            xb = np.stack([cv2.resize(t, (s, s), interpolation=cv2.INTER_AREA) for t in xb])
+        with torch.inference_mode():
+            y = net(torch.from_numpy(xb.transpose(0, 3, 1, 2).copy())).clamp_(0, 1).permute(0, 2, 3, 1).numpy()
+        if factor > 1:
+            y = np.stack([cv2.resize(t, (224, 224), interpolation=cv2.INTER_LINEAR) for t in y])
+        out.append(y)
+    return np.concatenate(out)
+
+
+def quality(args) -> dict:
+    import cv2
+    import torch
+
+    from stillwave.reflect.build import load_net
+    from stillwave.reflect.train import heldout_masks, water_l1
+
+    torch.set_num_threads(args.threads or torch.get_num_threads())
+    x8, y8, where = _heldout(args.data)
+    m = heldout_masks(len(x8))
+    y = y8.astype(np.float32) / 255.0
+    x = x8.astype(np.float32) / 255.0
+    net = load_net(args.weights)
+    res = {"heldout_pairs": int(len(x8)), "heldout_source": where}
+    res["l1_heldout"] = water_l1(_predict(net, x8, m), y, m)
+    res["l1_identity"] = water_l1(x, y, m)
+    blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}
+    best = min(blur, key=blur.get)
+    res["l1_blur"], res["blur_sigma_px"] = blur[best], best
+    # What a reduced working resolution costs: predict at 1/2 and 1/4 of the patch's resolution.
+    res["l1_heldout_half_res"] = water_l1(_predict(net, x8, m, 2), y, m)
+    res["l1_heldout_quarter_res"] = water_l1(_predict(net, x8, m, 4), y, m)
+    down_up = lambda f: np.stack([cv2.resize(cv2.resize(t, (224 // f, 224 // f), interpolation=cv2.INTER_AREA), (224, 224)) for t in y])  # noqa: E731
+    res["l1_target_down_up_half"] = water_l1(down_up(2), y, m)
+    res["l1_target_down_up_quarter"] = water_l1(down_up(4), y, m)
+    return {k: (round(v, 5) if isinstance(v, float) else v) for k, v in res.items()}
+
+
+def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """A real photo resized to w×h when ../shared/photos is there (else a procedural sky), with
+    a mask: water below a wavy shoreline at ~55% of the height and a boat-like hole."""
+    import cv2
+
+    src = REPO.parent / "shared" / "photos" / "lomiri-Bridge_by_Sander_Klootwijk.jpg"
+    if src.is_file():
+        from stillwave.io import load_photo
+
+        img = load_photo(src)
+    else:
+        from stillwave.reflect.dataset import procedural_sky
+
+        img = procedural_sky(0)
+    img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA if img.shape[1] > w else cv2.INTER_LINEAR)
+    xs = np.arange(w)
+    edge = (0.55 + 0.03 * np.sin(xs / w * 9.0) + 0.01 * np.sin(xs / w * 53.0)) * h
+    mask = np.where(np.arange(h)[:, None] >= edge[None, :], 255, 0).astype(np.uint8)
+    cv2.ellipse(mask, (w // 3, int(h * 0.8)), (w // 20, h // 40), 0, 0, 360, 0, -1)
+    return img, mask
+
+
+def child(w: int, h: int, repeat: int, weights: str | None) -> None:
+    import torch
+
+    from stillwave.reflect.build import load_net
+    from stillwave.reflect.infer import predict_reflection
+
+    net = load_net(weights)
+    img, mask = _test_photo(640, 480)
+    predict_reflection(img, mask, net)  # warm-up
+    img, mask = _test_photo(w, h)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        tex = predict_reflection(img, mask, net)
+        times.append(time.perf_counter() - t0)
+    assert tex.shape == (h, w, 3)
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(json.dumps({"times": times, "peak_rss_mb": rss, "threads": torch.get_num_threads(), "water_fraction": float((mask >= 128).mean())}))
+
+
+def speed(w: int, h: int, repeat: int, weights: str | None) -> dict:
+    cmd = [sys.executable, __file__, "--child", f"{w}x{h}", "--repeat", str(repeat)] + (["--weights", str(weights)] if weights else [])
+    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if out.returncode:
+        raise SystemExit(f"speed child failed:\n{out.stderr[-3000:]}")
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    t = sorted(r["times"])
+    key = f"{w}x{h}"
+    return {
+        f"seconds_{key}": round(float(np.median(t)), 2),
+        f"seconds_{key}_min_max": [round(t[0], 2), round(t[-1], 2)],
+        f"peak_rss_mb_{key}": round(r["peak_rss_mb"], 1),
+        f"water_fraction_{key}": round(r["water_fraction"], 3),
+        "torch_threads": r["threads"],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--data", type=Path, default=REPO / "data" / "reflect")
+    ap.add_argument("--weights", type=str, default=None)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--8k", dest="eightk", action="store_true", help="also time a 7680×4320 photo")
+    ap.add_argument("--skip-quality", action="store_true")
+    ap.add_argument("--skip-speed", action="store_true")
+    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        w, h = (int(v) for v in args.child.split("x"))
+        child(w, h, args.repeat, args.weights)
+        return 0
+    import torch
+
+    from stillwave.reflect.build import DEFAULT_WEIGHTS, sha256_file
+
+    wpath = Path(args.weights) if args.weights else DEFAULT_WEIGHTS
+    res: dict = {
+        "bench": "reflect",
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__, "load_avg_1min": round(os.getloadavg()[0], 2)},
+        "weights_sha256": sha256_file(wpath)[:16],
+        "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip(),
+    }
+    if not args.skip_quality:
+        res.update(quality(args))
+        res["network_beats_baselines"] = bool(res["l1_heldout"] < min(res["l1_identity"], res["l1_blur"]))
+    if not args.skip_speed:
+        res.update(speed(4032, 3024, args.repeat, args.weights))
+        if args.eightk:
+            res.update(speed(7680, 4320, 1, args.weights))
+    res["load_avg_1min_end"] = round(os.getloadavg()[0], 2)
+    print(json.dumps(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
