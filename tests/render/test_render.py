@@ -1,0 +1,159 @@
+"""The renderer's contract: flat mirror, horizon, compositing, batches, windows, golden images."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from stillwave.params import Params
+from stillwave.render import RenderSettings, SceneImages, render_batch, render_components, render_frame
+from stillwave.render.camera import Camera, boundary_map
+
+
+GOLDEN = Path(__file__).parent / "golden"
+FAILURES = Path(__file__).resolve().parents[1] / "_failures"
+#: three.js's golden-image rule: a pixel fails past 0.1 of full scale; at most 1% may fail
+PIXEL_THRESHOLD = 0.1 * 255
+MAX_FAILING = 0.01
+
+
+@pytest.fixture(scope="module")
+def scene(make_synthetic_scene):
+    photo, mask, refl = make_synthetic_scene(128, 80, shore=0.45)
+    return SceneImages.from_arrays(photo, mask, refl)
+
+
+P = Params(windspeed=6.0, winddir=60.0, choppiness=1.0, height=6.0, angle=86.0, fov=55.0, patch_size=256.0)
+
+
+def test_flat_water_is_a_mirror_of_the_texture(scene):
+    c = render_components(scene, P, 0.0, size=scene.size, settings=RenderSettings(grid=64, amplitude=0.0))
+    water = scene.mask >= 255
+    t = np.round(c.tex * 255)
+    assert np.abs(t[water] - scene.reflection[water]).max() <= 1.0
+    # the surface normal is straight up: Fresnel follows the view ray's elevation only
+    cam = Camera.from_params(P, scene.aspect)
+    v = (np.arange(scene.size[1]) + 0.5) / scene.size[1]
+    d = cam.rays(np.full_like(v, 0.5), v)
+    j = np.where(water[:, 64])[0]
+    from stillwave.render.kernel import fresnel
+
+    expect = np.array([fresnel(-d[k, 1], 0) for k in j])
+    np.testing.assert_allclose(c.fresnel[j, 64], expect, atol=1e-5)
+
+
+def test_no_nans_and_deterministic(scene):
+    a = render_components(scene, P, 1.3, size=(64, 40))
+    for f in (a.tex, a.sh_basis, a.fresnel, a.alpha):
+        assert np.isfinite(f).all()
+    b = render_frame(scene, P, 1.3, size=(64, 40))
+    assert np.array_equal(b, render_frame(scene, P, 1.3, size=(64, 40)))
+
+
+def test_non_water_and_sky_pixels_keep_the_photo(scene, make_synthetic_scene):
+    img = render_frame(scene, P, 0.5)
+    dry = scene.mask == 0
+    assert np.array_equal(img[dry], scene.photo[dry])
+    # a camera looking up: every ray is above the horizon, so no water is drawn at all
+    up = P.replace(angle=105.0, fov=45.0)
+    photo, mask, refl = make_synthetic_scene(128, 80, shore=0.1)
+    s2 = SceneImages.from_arrays(photo, mask, refl)
+    cam = Camera.from_params(up, s2.aspect)
+    hv = cam.horizon_v()
+    img2 = render_frame(s2, up, 0.5)
+    rows = int(np.floor(hv * 80)) - 1
+    assert np.array_equal(img2[:rows], photo[:rows])
+
+
+def test_water_moves_and_the_loop_closes(scene):
+    st = RenderSettings(grid=128, loop_seconds=4.0)
+    f0 = render_frame(scene, P, 0.0, settings=st)
+    f1 = render_frame(scene, P, 1.0, settings=st)
+    f4 = render_frame(scene, P, 4.0, settings=st)
+    water = scene.mask == 255
+    assert np.abs(f0[water].astype(int) - f1[water]).mean() > 1.0
+    assert np.abs(f0.astype(int) - f4).max() <= 1
+
+
+def test_batch_equals_single_frames(scene):
+    ps = [P, P.replace(windspeed=12.0, choppiness=2.0), P.replace(height=30.0, fov=80.0, oc_b=0.9)]
+    st = RenderSettings(grid=64)
+    b = render_batch(scene, ps, 0.25, size=(48, 32), settings=st)
+    for i, p in enumerate(ps):
+        assert np.array_equal(b[i], render_frame(scene, p, 0.25, size=(48, 32), settings=st))
+
+
+def test_window_is_the_full_cameras_crop(scene):
+    st = RenderSettings(grid=64)
+    full = render_frame(scene, P, 0.5, size=(128, 80), settings=st)
+    win = (0.25, 0.5, 0.75, 1.0)
+    crop = render_frame(scene, P, 0.5, size=(64, 40), window=win, settings=st)
+    assert np.abs(crop.astype(int) - full[40:80, 32:96]).max() <= 1
+
+
+def test_components_reproduce_the_image(scene):
+    st = RenderSettings(grid=64)
+    c = render_components(scene, P, 0.5, size=(64, 40), settings=st)
+    img = render_frame(scene, P, 0.5, size=(64, 40), settings=st)
+    assert np.abs(np.round(c.shade(P) * 255) - img).max() <= 1
+
+
+def test_walls_reflect_the_shore():
+    """Calm water right below a tall dark wall reflects the wall, not the sky (paper §5)."""
+    h, w = 80, 64
+    photo = np.full((h, w, 3), 220, np.uint8)  # bright sky
+    photo[20:40] = 20  # a dark wall standing on the shore at row 40
+    mask = np.zeros((h, w), np.uint8)
+    mask[40:] = 255
+    tex = photo.copy()
+    tex[40:60] = 20  # its mirror image
+    tex[60:] = 220
+    s = SceneImages.from_arrays(photo, mask, tex)
+    p = Params(windspeed=2.0, choppiness=0.0, height=2.0, angle=88.0, fov=50.0, patch_size=256.0)
+    c = render_components(s, p, 0.0, size=(w, h), settings=RenderSettings(grid=64, amplitude=0.3))
+    assert c.tex[42:50, :, 0].mean() < 0.3  # the wall's reflection
+    assert c.tex[70:, :, 0].mean() > 0.6  # farther down the mirror shows the sky again
+
+
+def test_boundary_map_marks_the_footing():
+    m = np.zeros((6, 3), np.uint8)
+    m[3:] = 255
+    b = boundary_map(m)
+    assert np.all(b[3:] == 9.0)
+    np.testing.assert_allclose(b[:3], 1 - 2 * 3 / 6)
+
+
+def _golden_case(name, scene, params, t, settings):
+    img = render_frame(scene, params, t, settings=settings)
+    return name, img
+
+
+@pytest.mark.parametrize(
+    "name,params,t,spectrum",
+    [
+        ("calm", P.replace(windspeed=2.5, choppiness=0.5), 0.0, "elfouhaily"),
+        ("rough", P.replace(windspeed=14.0, choppiness=2.0, height=20.0), 1.5, "elfouhaily"),
+        ("phillips", P.replace(windspeed=8.0), 0.5, "phillips"),
+    ],
+)
+def test_golden_images(scene, regen_golden, name, params, t, spectrum):
+    img = render_frame(scene, params, t, settings=RenderSettings(grid=128, spectrum=spectrum))
+    path = GOLDEN / f"{name}.png"
+    if regen_golden or not path.exists():
+        GOLDEN.mkdir(exist_ok=True)
+        Image.fromarray(img).save(path)
+        if not regen_golden:
+            pytest.fail(f"golden image {path} was missing and has been written; rerun")
+        return
+    ref = np.asarray(Image.open(path).convert("RGB"))
+    diff = np.abs(img.astype(int) - ref).max(axis=2)
+    failing = float((diff > PIXEL_THRESHOLD).mean())
+    if failing > MAX_FAILING:
+        FAILURES.mkdir(exist_ok=True)
+        Image.fromarray(np.concatenate([ref, img, np.repeat(np.clip(diff * 4, 0, 255).astype(np.uint8)[..., None], 3, 2)], 1)).save(
+            FAILURES / f"golden-{name}.png"
+        )
+    assert failing <= MAX_FAILING, f"{failing:.2%} of pixels differ from {path} (diff in {FAILURES})"
