@@ -1,0 +1,77 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from stillwave.cli import main
+from stillwave.params import Params, dump_params_file
+from stillwave.scene import Scene
+
+from .conftest import TRUTH
+
+
+def test_energy_command(scene_dir, tmp_path, capsys):
+    pf = tmp_path / "p.json"
+    dump_params_file(str(pf), TRUTH)
+    assert main(["energy", str(scene_dir), "--params", str(pf)]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["variant"] == "cheap" and out["energy"] == pytest.approx(out["dists"] + out["hist"])
+    assert "HED" in out["metric"]
+    assert main(["energy", str(scene_dir), "--params", str(pf), "--full"]) == 0
+    full = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert full["variant"] == "full" and full["metric"].startswith("DISTS")
+    # no parameters in the scene yet
+    assert main(["energy", str(scene_dir)]) == 2
+
+
+def test_fit_writes_everything(scene_dir, capsys):
+    rc = main(["fit", str(scene_dir), "--budget-seconds", "12", "--quiet", "--seed", "1"])
+    assert rc == 0
+    for f in ("fit.jsonl", "fit.png", "best.png", "fit_state.json"):
+        assert (scene_dir / f).is_file(), f
+    lines = [json.loads(l) for l in (scene_dir / "fit.jsonl").read_text().splitlines()]
+    assert lines and all({"evals", "best_energy", "seconds"} <= set(l) for l in lines)
+    assert all(b["best_energy"] <= a["best_energy"] for a, b in zip(lines, lines[1:]))
+    sc = Scene.open(scene_dir)
+    fit = sc.meta["fit"]
+    assert fit["optimizer"] == "cmaes" and fit["energy_variant"] == "full" and "HED" in fit["metric"]
+    p = sc.params()[0]
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["energy"] == pytest.approx(fit["energy"])
+    # the energy command agrees with the fit's own final number
+    assert main(["energy", str(scene_dir), "--full"]) == 0
+    e = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert e["energy"] == pytest.approx(fit["energy"], rel=1e-6)
+    # resume continues the counters
+    evals = fit["evals"]
+    assert main(["fit", str(scene_dir), "--budget-seconds", "8", "--quiet", "--resume"]) == 0
+    fit2 = Scene.open(scene_dir).meta["fit"]
+    assert fit2["evals"] > evals and fit2["resumed"]
+    assert fit2["energy"] <= fit["energy"] + 1e-9  # the resumed fit's start is the old best
+
+
+def test_resume_without_state(scene_dir):
+    assert main(["fit", str(scene_dir), "--resume", "--quiet"]) == 2
+
+
+def test_interrupted_fit_keeps_best(scene_dir):
+    env = dict(os.environ)
+    cmd = [sys.executable, "-m", "stillwave", "fit", str(scene_dir), "--budget-seconds", "120", "--quiet"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    state = scene_dir / "fit_state.json"
+    t0 = time.time()
+    while not state.is_file() and time.time() - t0 < 90:
+        time.sleep(0.5)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    st = json.loads(state.read_text())
+    assert st["evals"] > 0 and st["energy"] < 10
+    p = Scene.open(scene_dir).params()[0]
+    assert p == Params.from_dict(st["best"])
+    assert b"--resume" in err

@@ -1,0 +1,58 @@
+import numpy as np
+import pytest
+
+from stillwave.errors import NoWaterError
+from stillwave.fit.colors import color_stats, solve_colors
+from stillwave.fit.energy import Energy, water_window
+from stillwave.fit.synthetic import TRUTH_SEED, TRUTH_TIME
+from stillwave.params import Params
+
+from .conftest import TRUTH
+
+
+def test_water_window():
+    m = np.zeros((10, 20), np.uint8)
+    m[4:9, 5:15] = 255
+    assert water_window(m) == (5 / 20, 4 / 10, 15 / 20, 9 / 10)
+    with pytest.raises(NoWaterError):
+        water_window(np.zeros((4, 4), np.uint8))
+
+
+def test_energy_deterministic_and_terms(synth, backbone):
+    e = Energy(synth[0], "cheap", backbone=backbone)
+    a = e([TRUTH, Params()])
+    b = e([TRUTH, Params()])
+    np.testing.assert_array_equal(a.energy, b.energy)
+    np.testing.assert_allclose(a.energy, a.dists + a.hist)
+    assert e.target.shape == (128, 128, 3)
+
+
+def test_truth_with_its_own_waves_scores_near_zero(synth, backbone):
+    # the photo is 96 x 72, so the crop is upsampled and never matches exactly
+    e = Energy(synth[0], "full", backbone=backbone, seed=TRUTH_SEED, time=TRUTH_TIME)
+    e.settings = type(e.settings)(grid=128, seed=TRUTH_SEED)  # the synthetic photo's FFT grid
+    same = e([TRUTH]).energy[0]
+    other = e([TRUTH.replace(windspeed=25.0, height=40.0), TRUTH.replace(angle=60.0)]).energy
+    assert same < 0.2 and np.all(same < other / 2)
+
+
+def test_colour_solve_reproduces_the_image(synth, backbone):
+    from stillwave.render import render_components
+
+    e = Energy(synth[0], "cheap", backbone=backbone)
+    comp = render_components(e.images, TRUTH, e.time, size=(128, 128), window=e.window, settings=e.settings)
+    target = comp.shade(TRUTH)
+    solved = solve_colors(color_stats(comp, target), Params().replace(**{n: getattr(TRUTH, n) for n in ("windspeed",)}))
+    err = np.abs(comp.shade(solved) - target)[comp.alpha > 0.5].mean()
+    assert err < 2 / 255
+    # the numbers themselves are not identifiable from one view (Y00, Y1(z), Y1(y) and the water
+    # colour trade off), the image is: that is what the energy sees
+    assert np.abs(solved.water_color - TRUTH.water_color).max() < 0.15
+
+
+def test_solved_energy_beats_wrong_colours(synth, backbone):
+    e = Energy(synth[0], "cheap", backbone=backbone)
+    wrong = TRUTH.with_colors([0.6, 0.1, 0.1], np.array([[0.3, 0.3, 0.3], [0, 0, 0], [0, 0, 0], [0, 0, 0]]))
+    frames, solved = e.render_solved([wrong])
+    assert e.score(frames).energy[0] < e([wrong]).energy[0]
+    assert solved[0].windspeed == wrong.windspeed
