@@ -5,14 +5,14 @@
 (function () {
   const DATA = JSON.parse(document.getElementById("sw-data").textContent);
   const SPECS = DATA.specs;
-  const SETTINGS = DATA.settings;
   const QS = new URLSearchParams(location.search);
+  const SETTINGS = { ...DATA.settings };
+  if (QS.get("steps")) SETTINGS.march_steps = Math.max(1, Math.min(512, Number(QS.get("steps"))));
   const GEOMETRY = SPECS.filter((s) => s.geometry).map((s) => s.name);
   const WAVE_NAMES = ["windspeed", "winddir", "patch_size"];   // change the initial spectrum
   const CAMERA_NAMES = ["height", "angle", "fov"];              // change the precompute
   const ZOOM_STEP = 1.15, MIN_WINDOW = 1 / 32;
   const MAX_CANVAS = 3840;
-  const DEFAULT_BALL = { radius: 0.5, color: "#e8312a" };
   const EXPORT_FORMAT = DATA.export_format;
 
   const errorBox = document.getElementById("error");
@@ -49,8 +49,11 @@
     mode: QS.get("mode") || SETTINGS.mode,
     window: [0, 0, 1, 1],
     balls: [],
-    ball: { ...DEFAULT_BALL },
+    // the ball controls' initial values live once, in the page's markup
+    ball: { radius: Number(document.getElementById("ball-radius").value), color: document.getElementById("ball-color").value },
     placing: false,
+    ballRefraction: true,
+    ballReflection: true,
     tl: 0,
     frames: 0,
   };
@@ -83,6 +86,7 @@
   const floatLinear = !!gl.getExtension("OES_texture_float_linear");
   const SURF_FORMAT = floatLinear ? gl.RGBA32F : gl.RGBA16F;
 
+  SW_GLSL.defineConstants(DATA.constants, DATA.int_constants);
   let P;  // programs
   try {
     P = {};
@@ -189,11 +193,17 @@
     setLevels(0, LEVELS - 1);
   }
 
+  // right = normalize(f x (0, 1, 0)), as three.js's lookAt and stillwave.render.camera
+  function cameraRight(f) {
+    const r = [-f[2], 0, f[0]];
+    const n = Math.hypot(r[0], r[2]);
+    return [r[0] / n, 0, r[2] / n];
+  }
   function cameraUniforms(pr) {
     const p = state.params;
     const a = p.angle * Math.PI / 180;
     const f = [0, -Math.cos(a), Math.sin(a)], u = [0, Math.sin(a), Math.cos(a)];
-    const r = [f[1] * 0 - f[2] * 1, f[2] * 0 - f[0] * 0, f[0] * 1 - f[1] * 0];  // f x (0, 1, 0)
+    const r = cameraRight(f);
     gl.uniform1f(U(pr, "uCamH"), p.height);
     gl.uniform1f(U(pr, "uTanHalf"), Math.tan(p.fov * Math.PI / 360));
     gl.uniform1f(U(pr, "uAspect"), aspect);
@@ -224,6 +234,7 @@
       uPhoto0: photoTex[i0], uPhoto1: photoTex[i1], uRefl0: reflTex[i0], uRefl1: reflTex[i1] });
     gl.uniform1f(U(pr, "uBlend"), state.tl - i0);
     gl.uniform1i(U(pr, "uMode"), state.mode === "full" ? 0 : 1);
+    gl.uniform1i(U(pr, "uDebug"), state.debug | 0);
     gl.uniform1f(U(pr, "uPix"), 2.0 * Math.tan(p.fov * Math.PI / 360) * (state.window[3] - state.window[1]) / OUT_H);
     gl.uniform1f(U(pr, "uPatch"), p.patch_size);
     gl.uniform1f(U(pr, "uGrid"), GRID);
@@ -237,6 +248,8 @@
     gl.uniform1i(U(pr, "uFresnel"), SETTINGS.fresnel === "schlick" ? 1 : 0);
     const nb = Math.min(state.balls.length, 8);
     gl.uniform1i(U(pr, "uBallCount"), nb);
+    gl.uniform1i(U(pr, "uBallRefraction"), state.ballRefraction ? 1 : 0);
+    gl.uniform1i(U(pr, "uBallReflection"), state.ballReflection ? 1 : 0);
     if (nb) {
       const b = [], c = [];
       for (const ball of state.balls.slice(0, 8)) {
@@ -389,9 +402,8 @@
     if (MASK_BYTES[iy * W + ix] < 128) return false;
     const p = state.params, a = p.angle * Math.PI / 180, th = Math.tan(p.fov * Math.PI / 360);
     const x = (2 * u - 1) * th * aspect, y = (1 - 2 * v) * th;
-    const d = [x * -1 * 1, -Math.cos(a) + y * Math.sin(a), Math.sin(a) + y * Math.cos(a)];
-    // right = f x (0,1,0) = (-f.z, 0, f.x) = (-sin a, 0, 0)
-    d[0] = x * -Math.sin(a);
+    const f = [0, -Math.cos(a), Math.sin(a)], up = [0, Math.sin(a), Math.cos(a)], r = cameraRight(f);
+    const d = [0, 1, 2].map((k) => f[k] + x * r[k] + y * up[k]);
     if (d[1] >= -1e-4) return false;
     const t = p.height / -d[1];
     state.balls.push({ x: t * d[0], z: t * d[2], radius: radius ?? state.ball.radius, color: color ?? state.ball.color });
@@ -414,6 +426,8 @@
     $("place").addEventListener("change", (e) => { state.placing = e.target.checked; });
     $("ball-radius").addEventListener("input", (e) => { state.ball.radius = Number(e.target.value); $("ball-radius-out").textContent = state.ball.radius.toFixed(2) + " m"; });
     $("ball-color").addEventListener("input", (e) => { state.ball.color = e.target.value; });
+    $("ball-refraction").addEventListener("change", (e) => { state.ballRefraction = e.target.checked; dirty.frame = true; });
+    $("ball-reflection").addEventListener("change", (e) => { state.ballReflection = e.target.checked; dirty.frame = true; });
     $("clear-balls").addEventListener("click", () => { state.balls = []; dirty.frame = true; });
     if (SETS.length > 1) {
       const tl = $("timelapse");

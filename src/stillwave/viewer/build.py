@@ -95,6 +95,27 @@ def param_specs_js() -> list[dict]:
     ]
 
 
+#: The offline kernel's constants the shaders use (emitted as GLSL consts; ints listed apart).
+KERNEL_CONSTANTS = (
+    "SH_C0", "SH_C1", "WATER_IOR", "SCHLICK_F0", "REFLECT_TEXTURE_WEIGHT", "MAX_DISTANCE",
+    "MIN_REFLECT_FRACTION", "HORIZON_FADE", "FAR_WALL", "INTERSECT_STEPS",
+)
+OCEAN_CONSTANTS = ("MAX_SLOPE",)
+INT_CONSTANTS = ("INTERSECT_STEPS",)
+#: The smallest normal y the ocean keeps (folded facets), from stillwave.render.ocean._fields_row.
+MIN_NORMAL_Y = 0.25
+
+
+def kernel_constants() -> dict[str, float]:
+    """The numbers the GLSL shares with stillwave.render (kernel and ocean), read from there."""
+    from ..render import kernel, ocean
+
+    out: dict[str, float] = {n: getattr(kernel, n) for n in KERNEL_CONSTANTS}
+    out.update({n: getattr(ocean, n) for n in OCEAN_CONSTANTS})
+    out["MIN_NORMAL_Y"] = MIN_NORMAL_Y
+    return {k: (int(v) if k in INT_CONSTANTS else float(v)) for k, v in out.items()}
+
+
 def _png_data_uri(img: np.ndarray) -> str:
     buf = io.BytesIO()
     Image.fromarray(np.ascontiguousarray(img)).save(buf, format="PNG", compress_level=6)
@@ -148,6 +169,7 @@ def viewer_data(
             "march_steps": settings.march_steps,
             "fresnel": settings.fresnel,
             "mode": settings.mode,
+            "lod_bias": 0.0,
         },
         "width": w,
         "height": h,
@@ -156,6 +178,8 @@ def viewer_data(
         "mask": _b64(mask.astype(np.uint8)),
         "boundary": _b64(boundary_map(mask).astype(np.float32)),
         "noise": _b64(noise),
+        "constants": kernel_constants(),
+        "int_constants": list(INT_CONSTANTS),
         "export_format": params_to_json(params[0])["format"],
     }
 

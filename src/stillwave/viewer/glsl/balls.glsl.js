@@ -8,6 +8,8 @@ const float BALL_GORES = 6.0;        // coloured / white panels of a beach ball
 const float BALL_CAP = 0.92;         // |n.y| above this: the white caps
 const float UNDERWATER_LENGTH = 1.5; // m: refracted light from a submerged ball fades over this
 uniform int uBallCount;
+uniform int uBallRefraction;        // 1: balls are seen through the water too
+uniform int uBallReflection;        // 1: balls are seen in the reflection
 uniform vec4 uBalls[MAX_BALLS];      // anchor x, anchor z (water plane), radius, unused
 uniform vec3 uBallColor[MAX_BALLS];
 

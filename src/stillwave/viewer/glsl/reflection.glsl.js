@@ -121,7 +121,7 @@ bool blockRay(ivec2 blk, out vec3 p0, out vec3 r0) {
   if (d.y >= -1e-4) return false;
   float t0 = uCamH / -d.y;
   p0 = vec3(t0 * d.x, 0.0, t0 * d.z);
-  r0 = normalize(vec3(d.x, max(-d.y, MIN_REFLECT_Y), d.z));
+  r0 = normalize(vec3(d.x, -d.y, d.z));
   return true;
 }
 vec3 turnedDir(vec3 r0, float phi) {

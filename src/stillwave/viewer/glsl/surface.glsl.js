@@ -26,12 +26,14 @@ float footprintLod(float t0, float pix, float dy) {
   return foot > cell0 ? log2(foot / cell0) + uLodBias : uLodBias;
 }
 
-// the surface point p seen along d (d.y < 0), its slopes (sx, sz); returns false for no water
+// the surface point p seen along d (d.y < 0) and its slopes (sx, sz): INTERSECT_STEPS
+// fixed-point steps on the nearest mip level invert the displacement, then one trilinear sample
 bool intersectSurface(vec3 d, float t0, float lod, out vec3 p, out vec2 slope) {
   vec2 q = t0 * d.xz;
   vec4 a; float b;
-  for (int it = 0; it < 3; it++) {
-    sampleSurface(q, lod, a, b);
+  float lev = min(floor(lod + 0.5), uTopLevel);
+  for (int it = 0; it < INTERSECT_STEPS; it++) {
+    sampleSurface(q, lev, a, b);
     float t = (uCamH - a.y) / -d.y;
     q = t * d.xz - uLambda * a.xz;
   }

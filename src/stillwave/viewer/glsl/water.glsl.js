@@ -11,6 +11,7 @@ uniform sampler2D uRefl1;
 uniform float uBlend;      // time-lapse: weight of set 1's textures
 uniform int uMode;         // 0: full march, 1: precomputed collisions
 uniform float uPix;        // angular size of one output pixel (tangent units)
+uniform int uDebug;        // 0: the frame; 1: the texture sample T; 2: Fresnel F (for tests)
 out vec4 outColor;
 
 vec3 photoAt(vec2 uv) { return mix(texture(uPhoto0, uv).rgb, texture(uPhoto1, uv).rgb, uBlend); }
@@ -48,10 +49,19 @@ void main() {
   float cosi = -dot(d, n);
   if (cosi < 0.0) cosi = -cosi;  // a facet facing away: use its mirror
   vec3 r = d + 2.0 * cosi * n;
-  r.y = max(r.y, MIN_REFLECT_Y);
+  // a steep facet can send the reflection into the water: keep it above the plane, at a
+  // fraction of the view ray's own elevation (a flat mirror is never altered)
+  r.y = max(r.y, MIN_REFLECT_FRACTION * -d.y);
   r = normalize(r);
   float fr = fresnelTerm(cosi);
 
+  if (uDebug >= 3) {  // 3, 4: texture coordinate; 5, 6, 7: (r + 1) / 2; 16 bits (high, low byte)
+    vec2 tuv = reflectFullMarch(p, r);
+    float val = uDebug == 3 ? tuv.x : uDebug == 4 ? tuv.y : 0.5 * (1.0 + (uDebug == 5 ? r.x : uDebug == 6 ? r.y : r.z));
+    float x = floor(clamp(val, 0.0, 1.0) * 65535.0 + 0.5);
+    outColor = vec4(floor(x / 256.0) / 255.0, mod(x, 256.0) / 255.0, 0.0, 1.0);
+    return;
+  }
   vec3 tcol;
   if (uMode == 1) {
     vec2 uvA, uvB; float wB;
@@ -63,14 +73,20 @@ void main() {
   vec3 refl = REFLECT_TEXTURE_WEIGHT * tcol + (1.0 - REFLECT_TEXTURE_WEIGHT) * shRadiance(r);
   vec3 oc = uOC;
   if (uBallCount > 0) {
-    int ri; vec3 rc;
-    float tr = hitBalls(p, r, 1e-3, ri, rc);
-    if (tr > 0.0) refl = ballShade(ri, rc, p + tr * r);   // the ball in the reflection
-    vec3 rt = refract(d, n, 1.0 / WATER_IOR);
-    int ui; vec3 uc;
-    float tu = hitBalls(p, rt, 1e-3, ui, uc);            // and seen through the water
-    if (tu > 0.0) oc = mix(oc, ballShade(ui, uc, p + tu * rt), exp(-tu / UNDERWATER_LENGTH));
+    if (uBallReflection == 1) {
+      int ri; vec3 rc;
+      float tr = hitBalls(p, r, 1e-3, ri, rc);
+      if (tr > 0.0) refl = ballShade(ri, rc, p + tr * r);  // the ball in the reflection
+    }
+    if (uBallRefraction == 1) {
+      vec3 rt = refract(d, n, 1.0 / WATER_IOR);
+      int ui; vec3 uc;
+      float tu = hitBalls(p, rt, 1e-3, ui, uc);          // and seen through the water
+      if (tu > 0.0) oc = mix(oc, ballShade(ui, uc, p + tu * rt), exp(-tu / UNDERWATER_LENGTH));
+    }
   }
+  if (uDebug == 1) { outColor = vec4(tcol, 1.0); return; }
+  if (uDebug == 2) { outColor = vec4(vec3(fr), 1.0); return; }
   vec3 col = clamp(refl * (fr + (1.0 - fr) * oc), 0.0, 1.0);
   outColor = vec4(alpha * col + (1.0 - alpha) * ph, 1.0);
 }
@@ -86,5 +102,5 @@ SW_GLSL.programs = {
           "shading", "balls", "water"],
 };
 SW_GLSL.source = function (name) {
-  return SW_GLSL.programs[name].map((k) => SW_GLSL[k]).join("\n");
+  return SW_GLSL.programs[name].map((k) => (k === "constants" ? SW_GLSL.kernelConstants + SW_GLSL[k] : SW_GLSL[k])).join("\n");
 };

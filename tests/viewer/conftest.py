@@ -1,0 +1,82 @@
+"""Fixtures for the viewer tests: built pages on disk and one headless Debian chromium.
+
+The browser is Debian's chromium (installed by .ci/run) driven by Python Playwright with
+executable_path=/usr/bin/chromium; nothing is downloaded. WebGL2 runs on SwiftShader.
+Canvases are small (192x108): the machines have 2 shared cores.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+CHROMIUM = os.environ.get("STILLWAVE_CHROMIUM", "/usr/bin/chromium")
+BROWSER_ARGS = [
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-gpu-driver-bug-workarounds",
+]
+
+
+@pytest.fixture(scope="session")
+def browser():
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        pytest.skip("Python playwright is not installed (pip install playwright)")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=BROWSER_ARGS)
+        yield b
+        b.close()
+
+
+class ViewerPage:
+    """A loaded viewer page that records console errors and every request it makes."""
+
+    def __init__(self, browser, path: Path, query: str):
+        self.page = browser.new_page(viewport={"width": 900, "height": 700})
+        self.errors: list[str] = []
+        self.requests: list[str] = []
+        self.page.on("console", lambda m: self.errors.append(f"console.{m.type}: {m.text}") if m.type in ("error", "warning") else None)
+        self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
+        self.page.on("request", lambda r: self.requests.append(r.url))
+        self.url = path.resolve().as_uri() + "?" + query
+        self.page.goto(self.url)
+        self.info = self.page.evaluate("SW.ready")
+
+    def eval(self, js: str, arg=None):
+        return self.page.evaluate(js, arg) if arg is not None else self.page.evaluate(js)
+
+    def frame(self, t: float | None = None) -> np.ndarray:
+        if t is not None:
+            self.eval(f"SW.renderAt({t!r})")
+        raw = base64.b64decode(self.eval("SW.readPixels()"))
+        return np.frombuffer(raw, np.uint8).reshape(self.info["height"], self.info["width"], 3)
+
+    def close(self) -> None:
+        self.page.close()
+
+
+@pytest.fixture
+def open_page(browser):
+    pages = []
+
+    def _open(path: Path, query: str = "w=192&paused=1"):
+        vp = ViewerPage(browser, path, query)
+        pages.append(vp)
+        return vp
+
+    yield _open
+    for p in pages:
+        p.close()

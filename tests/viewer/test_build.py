@@ -1,0 +1,100 @@
+"""The page's assembly, the CLI and --serve (no browser needed)."""
+
+from __future__ import annotations
+
+import json
+import re
+import threading
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stillwave.cli import main
+from stillwave.errors import InputError
+from stillwave.params import PARAM_SPECS, Params
+from stillwave.scene import create_scene
+from stillwave.viewer.build import ViewerSettings, build_viewer_html, param_specs_js
+from stillwave.viewer.cli import SERVE_HOST, make_server
+
+from .scenes import TEST_PARAMS, synthetic_scene
+
+
+def _data(html: str) -> dict:
+    m = re.search(r'<script type="application/json" id="sw-data">(.*?)</script>', html, re.S)
+    return json.loads(m.group(1))
+
+
+def test_slider_specs_come_from_params():
+    specs = param_specs_js()
+    assert [s["name"] for s in specs] == [s.name for s in PARAM_SPECS]
+    for js, py in zip(specs, PARAM_SPECS):
+        assert (js["default"], js["lo"], js["hi"], js["unit"], js["group"]) == (py.default, py.lo, py.hi, py.unit, py.group)
+
+
+def test_page_is_self_contained():
+    ph, m, rf = synthetic_scene(64, 36)
+    html = build_viewer_html(ph, m, rf, TEST_PARAMS, ViewerSettings(grid=16))
+    d = _data(html)
+    assert d["width"] == 64 and d["height"] == 36 and len(d["photos"]) == 1
+    assert d["sets"] == [TEST_PARAMS.to_dict()]
+    assert all(u.startswith("data:image/png;base64,") for u in d["photos"] + d["reflections"])
+    # no external resource of any kind
+    assert not re.search(r'(src|href)\s*=\s*"(https?:)?//', html)
+    assert "http://" not in html.replace("http://www.w3.org", "") and "https://" not in html
+    assert "connect-src 'none'" in html
+
+
+def test_bad_settings_are_user_errors():
+    ph, m, rf = synthetic_scene(64, 36)
+    with pytest.raises(InputError):
+        build_viewer_html(ph, m, rf, None, ViewerSettings(grid=100))
+    with pytest.raises(InputError):
+        build_viewer_html(ph, m[:10], rf, None, ViewerSettings(grid=16))
+
+
+def _scene(tmp_path: Path, params=(TEST_PARAMS,)) -> Path:
+    from PIL import Image
+    from stillwave.params import dump_params_file
+
+    ph, m, rf = synthetic_scene(64, 36)
+    Image.fromarray(ph).save(tmp_path / "p.png")
+    Image.fromarray(m).save(tmp_path / "m.png")
+    Image.fromarray(rf).save(tmp_path / "r.png")
+    dump_params_file(str(tmp_path / "params.json"), list(params))
+    out = tmp_path / "scene"
+    create_scene(tmp_path / "p.png", out, mask_path=tmp_path / "m.png", reflection_path=tmp_path / "r.png",
+                 params_path=tmp_path / "params.json")
+    return out
+
+
+def test_cli_writes_the_page(tmp_path, capsys):
+    scene = _scene(tmp_path)
+    out = tmp_path / "viewer.html"
+    assert main(["view", str(scene), "-o", str(out), "--grid", "32"]) == 0
+    d = _data(out.read_text())
+    assert d["settings"]["grid"] == 32 and d["sets"][0] == TEST_PARAMS.to_dict()
+    assert main(["view", str(scene), "--grid", "30"]) == 2  # a user error, one line, no traceback
+    assert "power of two" in capsys.readouterr().err
+
+
+def test_cli_missing_scene_is_a_user_error(tmp_path, capsys):
+    assert main(["view", str(tmp_path / "nope"), "-o", str(tmp_path / "v.html")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_serve_binds_localhost_only():
+    body = b"<html>viewer</html>"
+    srv = make_server(body, 0)
+    try:
+        host, port = srv.server_address[:2]
+        assert host == SERVE_HOST == "127.0.0.1"
+        threading.Thread(target=srv.serve_forever, daemon=True).start()
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/") as r:
+            assert r.read() == body
+        with pytest.raises(urllib.error.HTTPError):
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/other")
+    finally:
+        srv.shutdown()
+        srv.server_close()
