@@ -37,7 +37,7 @@ def gaussian_noise(grid: int, seed: int) -> np.ndarray:
 
 
 #: Entries of the per-candidate radial tables (amplitude and spreading against |k|).
-TABLE_SIZE = 4096
+TABLE_SIZE = 1024
 
 
 @nb.njit(cache=True)
@@ -65,7 +65,7 @@ def _radial_tables(grid, patch, wind, sid, amp, spread):
 
 
 @nb.njit(cache=True)
-def _spectrum_row(xi, grid, patch, wind_dir, sid, omega0, t, amp, spread, kmax, iz, out):
+def _spectrum_row(xi, grid, patch, wind_dir, sid, omega0, t, amp, spread, kmax, cos_t, sin_t, iz, out):
     """One row iz of the packed spectra (see packed_spectra)."""
     dk = 2.0 * math.pi / patch
     wx = math.cos(wind_dir)
@@ -97,9 +97,14 @@ def _spectrum_row(xi, grid, patch, wind_dir, sid, omega0, t, amp, spread, kmax, 
             s = 0.0
         # S(-k) = S(k) for both spectra (cos^2 and cos 2phi spreading are even)
         am = math.sqrt(s * 0.5) * dk * 0.7071067811865476
-        w = quantised_omega(k, sid, omega0)
-        c = math.cos(w * t)
-        sn = math.sin(w * t)
+        # omega = m * omega0 with a small integer m: the phase comes from a per-frame table
+        m = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
+        if m < cos_t.shape[0]:
+            c = cos_t[m]
+            sn = sin_t[m]
+        else:
+            c = math.cos(m * omega0 * t)
+            sn = math.sin(m * omega0 * t)
         # h(k, t) = h0(k) e^{iwt} + conj(h0(-k)) e^{-iwt}, h0 = am * (xi_r + i xi_i)
         xr = xi[iz, ix, 0]
         xim = xi[iz, ix, 1]
@@ -135,12 +140,21 @@ def _packed_spectra_batch(xi, grid, patches, winds, wind_dirs, sid, omega0, time
     amps = np.empty((b, TABLE_SIZE))
     spreads = np.empty((b, TABLE_SIZE))
     kmaxs = np.empty(b)
+    nph = 64
+    cos_t = np.empty((b, nph))
+    sin_t = np.empty((b, nph))
     for i in nb.prange(b):
         kmaxs[i] = _radial_tables(grid, patches[i], winds[i], sid, amps[i], spreads[i])
+        for m in range(nph):
+            # the exact same expression as the fallback, so table and fallback agree bit for bit
+            cos_t[i, m] = math.cos(m * omega0 * times[i])
+            sin_t[i, m] = math.sin(m * omega0 * times[i])
     for r in nb.prange(b * grid):
         i = r // grid
         iz = r - i * grid
-        _spectrum_row(xi, grid, patches[i], wind_dirs[i], sid, omega0, times[i], amps[i], spreads[i], kmaxs[i], iz, out[i])
+        _spectrum_row(
+            xi, grid, patches[i], wind_dirs[i], sid, omega0, times[i], amps[i], spreads[i], kmaxs[i], cos_t[i], sin_t[i], iz, out[i]
+        )
 
 
 @nb.njit(cache=True)

@@ -1,0 +1,108 @@
+"""Benchmark of the offline renderer (issue: the package and the offline renderer).
+
+    python bench/render.py            # prints one JSON object as its last line
+
+search_frames_per_s: 256x256 candidate frames per second, 64 parameter sets per call, the
+  search's settings (grid 256, 32-step march), on a real photo's water crop (target >= 150).
+video_frame_s_1080p: seconds per 1920x1080 frame at the video's settings (grid 512) (<= 0.25).
+peak_rss_mb_4032x3024: peak memory of a process rendering one 4032x3024 frame (<= 2000).
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import subprocess
+import sys
+
+import numpy as np
+
+sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+from _common import SHARED, emit, machine, timed  # noqa: E402
+
+
+def _scene(width: int, height: int):
+    import cv2
+
+    from stillwave.io import load_photo
+    from stillwave.render import SceneImages
+    from stillwave.render.textures import mirror_texture
+
+    src = SHARED / "photos" / "plasma-summer_1am.jpg"
+    if src.is_file():
+        photo = cv2.resize(load_photo(src), (width, height), interpolation=cv2.INTER_AREA)
+        shore = 0.667
+    else:  # CI without ../shared: a synthetic frame of the same size
+        y = np.linspace(0, 1, height)[:, None, None]
+        photo = np.broadcast_to((np.array([70, 110, 200]) * (1 - y) + np.array([230, 200, 210]) * y), (height, width, 3)).astype(np.uint8)
+        shore = 0.6
+    mask = np.zeros((height, width), np.uint8)
+    mask[int(height * shore) :] = 255
+    return SceneImages.from_arrays(photo, mask, mirror_texture(photo, mask)), shore
+
+
+def bench_search(batch: int = 64) -> dict:
+    from stillwave.params import Params
+    from stillwave.render import RenderSettings, render_batch
+
+    images, shore = _scene(768, 480)
+    window = (0.0, shore, 1.0, 1.0)
+    rng = np.random.default_rng(0)
+    ps = [Params.from_unit(rng.random(22)) for _ in range(batch)]
+    st = RenderSettings(grid=256, march_steps=32)
+    r = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st), warmup=1, runs=5)
+    st128 = RenderSettings(grid=128, march_steps=32)
+    r128 = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st128), warmup=1, runs=3)
+    return {
+        "search_frames_per_s": batch / r["median_s"],
+        "search_ms_per_frame": 1e3 * r["median_s"] / batch,
+        "search_frames_per_s_grid128": batch / r128["median_s"],
+        "search_batch": batch,
+        "search_timing": r,
+    }
+
+
+def bench_video() -> dict:
+    from stillwave.params import Params
+    from stillwave.render import RenderSettings, render_frame
+
+    images, _ = _scene(1920, 1080)
+    p = Params(windspeed=6.0, height=5.0, angle=88.0, fov=50.0, patch_size=256.0)
+    st = RenderSettings(grid=512)
+    ts = iter(np.linspace(0, 7.9, 100))
+    r = timed(lambda: render_frame(images, p, float(next(ts)), size=(1920, 1080), settings=st), warmup=1, runs=5)
+    return {"video_frame_s_1080p": r["median_s"], "video_timing": r}
+
+
+def child_4k() -> None:
+    from stillwave.params import Params
+    from stillwave.render import RenderSettings, render_frame
+
+    images, _ = _scene(4032, 3024)
+    img = render_frame(images, Params(), 1.0, settings=RenderSettings(grid=512))
+    assert img.shape == (3024, 4032, 3)
+    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+
+
+def bench_memory() -> dict:
+    out = subprocess.run([sys.executable, __file__, "--child-4k"], capture_output=True, text=True, check=True)
+    return {"peak_rss_mb_4032x3024": float(out.stdout.strip().splitlines()[-1])}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--child-4k", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child_4k:
+        child_4k()
+        return
+    res = {"bench": "render", "machine": machine()}
+    res.update(bench_search())
+    res.update(bench_video())
+    res.update(bench_memory())
+    res["targets"] = {"search_frames_per_s": ">= 150", "video_frame_s_1080p": "<= 0.25", "peak_rss_mb_4032x3024": "<= 2000"}
+    emit(res, "render")
+
+
+if __name__ == "__main__":
+    main()
