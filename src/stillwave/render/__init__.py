@@ -16,7 +16,7 @@ import numpy as np
 
 from ..params import Params
 from .camera import Camera, boundary_map, water_distance
-from .kernel import FRESNEL_MODES, N_COMPONENTS, shade_frames
+from .kernel import FRESNEL_MODES, N_COMPONENTS, sample_backdrop, shade_frames
 from .ocean import SurfacePyramid, _fields_and_mips_batch, ocean_fields, packed_spectra_batch, pyramid_layout
 from .spectrum import SPECTRA
 
@@ -178,6 +178,12 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
     return cams, pyr, offsets, nlev, patches, lams, shc, ocs
 
 
+def _backdrop(images: SceneImages, window: Sequence[float], w: int, h: int) -> np.ndarray:
+    out = np.empty((h, w, 4), dtype=np.float32)
+    sample_backdrop(_window(window), images.photo, images.mask, out)
+    return out
+
+
 def _window(window: Sequence[float]) -> np.ndarray:
     w = np.asarray(window, dtype=np.float64)
     if w.shape != (4,) or not (w[2] > w[0] and w[3] > w[1]):
@@ -212,7 +218,7 @@ def render_batch(
     dummy = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
     shade_frames(
         cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
-        images.mask, images.boundary, images.water_dist, images.reflection, images.photo,
+        images.mask, images.boundary, images.water_dist, images.reflection, _backdrop(images, window, w, h),
         settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, out, dummy,
     )
     return out
@@ -247,7 +253,7 @@ def render_components(
     dummy = np.empty((1, 1, 1, 3), dtype=np.uint8)
     shade_frames(
         cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
-        images.mask, images.boundary, images.water_dist, images.reflection, images.photo,
+        images.mask, images.boundary, images.water_dist, images.reflection, _backdrop(images, window, w, h),
         settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, dummy, comps,
     )
     c = comps[0]

@@ -318,6 +318,24 @@ def reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps):
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
+def sample_backdrop(window, photo, mask, out):
+    """out (H, W, 4) float32: the photo (RGB in [0, 1]) and the water opacity at each output pixel.
+
+    Camera-independent, so a batch of candidates computes it once."""
+    hh, ww = out.shape[0], out.shape[1]
+    for j in nb.prange(hh):
+        v = window[1] + (j + 0.5) / hh * (window[3] - window[1])
+        for i in range(ww):
+            u = window[0] + (i + 0.5) / ww * (window[2] - window[0])
+            r, g, b = _rgb_bilinear(photo, u, v)
+            out[j, i, 0] = r
+            out[j, i, 1] = g
+            out[j, i, 2] = b
+            out[j, i, 3] = _gray_bilinear(mask, u, v)
+
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
 def shade_frames(
     cams,  # (B, 12) float64
     pyr,  # (B, total) float32
@@ -333,7 +351,7 @@ def shade_frames(
     bmap,  # (Hm, Wm) float32
     wdist,  # (Hm, Wm) float32
     tex,  # (Ht, Wt, 3) uint8
-    photo,  # (Hp, Wp, 3) uint8
+    backdrop,  # (H, W, 4) float32 from sample_backdrop: photo RGB and water opacity per output pixel
     steps,
     fresnel_mode,
     lod_bias,
@@ -342,12 +360,8 @@ def shade_frames(
     comps,  # (B, H, W, N_COMPONENTS) float32
 ):
     nb_frames = cams.shape[0]
-    if mode == 0:
-        hh = out_img.shape[1]
-        ww = out_img.shape[2]
-    else:
-        hh = comps.shape[1]
-        ww = comps.shape[2]
+    hh = backdrop.shape[0]
+    ww = backdrop.shape[1]
     wx0 = window[0]
     wy0 = window[1]
     wdx = window[2] - window[0]
@@ -366,8 +380,8 @@ def shade_frames(
         v = wy0 + (j + 0.5) / hh * wdy
         for i in range(ww):
             u = wx0 + (i + 0.5) / ww * wdx
-            ph = _rgb_bilinear(photo, u, v)
-            alpha = _gray_bilinear(mask, u, v)
+            ph = (backdrop[j, i, 0], backdrop[j, i, 1], backdrop[j, i, 2])
+            alpha = backdrop[j, i, 3]
             dx, dy, dz = _ray(cam, u, v)
             t0 = h / -dy if dy < -1e-4 else 1e30
             if alpha <= 0.0 or t0 > MAX_DISTANCE:
