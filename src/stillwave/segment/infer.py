@@ -22,7 +22,7 @@ from ..errors import NoWaterError
 
 __all__ = [
     "PatchSettings", "SegmentResult", "NetPredictor", "segment_water", "water_probability",
-    "pyramid_sizes", "patch_origins", "guided_upscale", "MIN_WATER_FRACTION", "check_water",
+    "pyramid_sizes", "patch_origins", "guided_upscale", "sharpen", "MIN_WATER_FRACTION", "check_water",
 ]
 
 #: A predictor maps a batch of patches (B, P, P, 3) uint8 sRGB to (B, P, P) float32 in [0, 1].
@@ -50,6 +50,8 @@ class PatchSettings:
     """guided-filter radius in pixels of the output, at a 1:1 upscale (scaled with the factor)"""
     gf_eps: float = 5e-4
     """guided-filter regulariser, for a guide scaled to [0, 1]"""
+    gf_gain: float = 8.0
+    """logistic contrast gain applied to the probability before the guided filter (0: none)"""
     gf_tile: int = 1024
     """output tile side for the guided filter (bounds memory on 8K and larger photos)"""
 
@@ -167,15 +169,29 @@ def water_probability(
         # Pixels this level raised by more than the threshold (new >= base: a maximum).
         changed = None if prev is None else (new - base) > s.threshold
         prev = new
-    mask = guided_upscale(prev, photo, radius=s.gf_radius, eps=s.gf_eps, tile=s.gf_tile, out_dtype=np.uint8)
+    mask = guided_upscale(prev, photo, radius=s.gf_radius, eps=s.gf_eps, tile=s.gf_tile, gain=s.gf_gain,
+                          out_dtype=np.uint8)
     return SegmentResult(mask=mask, levels=sizes, patches=counts, seconds=time.perf_counter() - t0)
 
 
+def sharpen(p: np.ndarray, gain: float) -> np.ndarray:
+    """Logistic contrast stretch about 0.5 that keeps 0 and 1 fixed (identity for gain 0)."""
+    if gain <= 0:
+        return p
+    lo, hi = 1 / (1 + math.exp(gain / 2)), 1 / (1 + math.exp(-gain / 2))
+    q = 1.0 / (1.0 + np.exp(-gain * (p - 0.5)))
+    return ((q - lo) * (1.0 / (hi - lo))).astype(np.float32)
+
+
 def guided_upscale(prob: np.ndarray, guide: np.ndarray, *, radius: int = 8, eps: float = 5e-4, tile: int = 1024,
-                   out_dtype=np.float32) -> np.ndarray:
+                   gain: float = 8.0, out_dtype=np.float32) -> np.ndarray:
     """Upscale a low-resolution probability (h, w) float32 to the guide's size (H, W) with
     bilinear interpolation followed by a guided filter (He et al.; cv2.ximgproc) on the
-    (H, W, 3) uint8 guide, tile by tile (tiles overlap by the filter's reach, so the result
+    (H, W, 3) uint8 guide, tile by tile. A guided filter only moves the edges of a mask that
+    has edges (He et al.'s "guided feathering" starts from a binary mask), but the network's
+    upsampled output ramps over many pixels; so the probability is first contrast-stretched
+    (`sharpen`, gain 8: the ramp becomes a few pixels wide) and the filter then aligns that
+    edge with the photo's and feathers it (tiles overlap by the filter's reach, so the result
     equals the untiled filter up to float rounding). -> (H, W) float32 in [0, 1], or uint8
     in [0, 255] with ``out_dtype=np.uint8`` (written tile by tile: memory stays bounded)."""
     if prob.ndim != 2 or guide.ndim != 3 or guide.shape[2] != 3:
@@ -193,7 +209,9 @@ def guided_upscale(prob: np.ndarray, guide: np.ndarray, *, radius: int = 8, eps:
         for x0 in range(0, W, tile):
             y1, x1 = min(H, y0 + tile), min(W, x0 + tile)
             ya, xa, yb, xb = max(0, y0 - m), max(0, x0 - m), min(H, y1 + m), min(W, x1 + m)
-            g = guide[ya:yb, xa:xb].astype(np.float32) * (1.0 / 255.0)
+            # The uint8 guide as is: this OpenCV's float32 three-channel path ignored the guide
+            # in our tests (tests/segment/test_infer.py), so eps is given in 8-bit units.
+            g = np.ascontiguousarray(guide[ya:yb, xa:xb])
             if (h, w) == (H, W):
                 src = prob[ya:yb, xa:xb]
             else:
@@ -203,7 +221,7 @@ def guided_upscale(prob: np.ndarray, guide: np.ndarray, *, radius: int = 8, eps:
                 mx = np.broadcast_to(gx[None, :], (yb - ya, xb - xa)).astype(np.float32)
                 my = np.broadcast_to(gy[:, None], (yb - ya, xb - xa)).astype(np.float32)
                 src = cv2.remap(prob, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            f = cv2.ximgproc.guidedFilter(g, np.ascontiguousarray(src), r, eps, -1)
+            f = cv2.ximgproc.guidedFilter(g, sharpen(np.ascontiguousarray(src), gain), r, eps * 255.0 * 255.0, -1)
             f = np.clip(f[y0 - ya : y1 - ya, x0 - xa : x1 - xa], 0.0, 1.0)
             out[y0:y1, x0:x1] = np.rint(f * 255.0) if as_u8 else f
     return out

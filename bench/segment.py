@@ -1,0 +1,201 @@
+"""Benchmark of the water segmentation (issue 4). The last line printed is one JSON object.
+
+    python bench/segment.py [--n-synthetic 40] [--runs 2] [--skip-timing]
+
+- iou_synthetic: mean IoU (mask >= 128 vs label) of the full pipeline on held-out synthetic
+  composites: rendered by stillwave.render under sky/shore photos that no training
+  composite used (the training script's held-out split, same seeds).
+- iou_photos: mean IoU on the development photos with hand-drawn masks (bench/segment_masks.json;
+  the photos themselves stay in ../shared/photos and are held out of training).
+- the same two numbers for the original ADE20K model (water + sea), where ../shared has it.
+- seconds_4032x3024 / peak_rss_mb_4032x3024: one 4032x3024 photo through the whole
+  pipeline in a fresh process (model loaded and warmed up first; the median of --runs runs;
+  the peak RSS is that process's maximum resident set, model and photo included).
+- importer_agreement: share of pixels where the rebuilt ADE20K network's class map equals
+  the TFLite runtime's, over the development photos (needs ai-edge-litert).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+SHARED = REPO / ".." / "shared"
+TFLITE = SHARED / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
+PHOTOS = SHARED / "photos"
+
+
+def iou(pred: np.ndarray, gt: np.ndarray) -> float:
+    p, g = pred >= 128, gt > 0
+    u = (p | g).sum()
+    return float((p & g).sum() / u) if u else 1.0
+
+
+def heldout_composites(n: int):
+    from stillwave.segment.data import load_small, make_composite, registry_photos, shared_photos
+
+    pool = shared_photos(PHOTOS) + registry_photos()
+    held = pool[::7]  # the training script's held-out sky/shore photos
+    skies = [load_small(p, 768) for p in held]
+    for i in range(n):
+        rng = np.random.default_rng([1000, i])  # train.py: seed + 1000 for the held-out split
+        sky = skies[int(rng.integers(len(skies)))]
+        obj = skies[int(rng.integers(len(skies)))]
+        yield make_composite(sky, rng, 384, objects=obj)
+
+
+def hand_masks():
+    import cv2
+
+    from stillwave.io import load_photo
+
+    spec = json.loads((REPO / "bench" / "segment_masks.json").read_text())
+    for name, r in spec["photos"].items():
+        f = PHOTOS / name
+        if not f.is_file():
+            continue
+        photo = load_photo(f)
+        m = np.zeros(photo.shape[:2], np.uint8)
+        for poly in r["water"]:
+            cv2.fillPoly(m, [np.array(poly, np.int32)], 1)
+        for poly in r["not_water"]:
+            cv2.fillPoly(m, [np.array(poly, np.int32)], 0)
+        yield name, photo, m
+
+
+def score(net, comps, photos) -> dict:
+    from stillwave.segment.infer import NetPredictor, water_probability
+
+    pred = NetPredictor(net)
+    syn = [iou(water_probability(img, pred).mask, lab) for img, lab in comps]
+    ph = {name: iou(water_probability(photo, pred).mask, m) for name, photo, m in photos}
+    return {"synthetic": syn, "photos": ph}
+
+
+def importer_agreement() -> dict | None:
+    try:
+        from ai_edge_litert.interpreter import Interpreter
+    except ImportError:
+        return None
+    import torch
+    from PIL import Image
+
+    from stillwave.io import load_photo
+    from stillwave.segment.build import build_ade20k
+
+    net = build_ade20k(TFLITE)
+    it = Interpreter(model_path=str(TFLITE), num_threads=1)
+    it.allocate_tensors()
+    ii, oi = it.get_input_details()[0]["index"], it.get_output_details()[0]["index"]
+    per = {}
+    for p in sorted(PHOTOS.iterdir()):
+        if p.suffix.lower() not in (".jpg", ".png"):
+            continue
+        im = np.asarray(Image.fromarray(load_photo(p)).resize((512, 512), Image.BILINEAR))
+        it.set_tensor(ii, im[None])
+        it.invoke()
+        ref = it.get_tensor(oi)[0]
+        x = torch.from_numpy((im.astype(np.float32) - 128) / 128).permute(2, 0, 1)[None]
+        with torch.inference_mode():
+            ours = net.upsample(net(x), (512, 512))[0].argmax(0).numpy()
+        per[p.name] = float((ours == ref).mean())
+    return {"mean": float(np.mean(list(per.values()))), "min": float(min(per.values())), "per_photo": per}
+
+
+def _timing_child(photo_path: str, runs: int) -> None:
+    import resource
+
+    import cv2
+
+    from stillwave.io import load_photo
+    from stillwave.segment.build import build_water
+    from stillwave.segment.infer import NetPredictor, water_probability
+
+    if photo_path:
+        photo = cv2.resize(load_photo(photo_path), (4032, 3024), interpolation=cv2.INTER_CUBIC)
+    else:  # a synthetic stand-in: sky over a dark lake
+        photo = np.zeros((3024, 4032, 3), np.uint8)
+        photo[:1400] = (170, 190, 220)
+        photo[1400:] = (30, 60, 90)
+    pred = NetPredictor(build_water())
+    pred(np.zeros((1, 512, 512, 3), np.uint8))  # warm-up: trace and freeze once
+    secs, patches = [], None
+    for _ in range(runs):
+        t = time.perf_counter()
+        r = water_probability(photo, pred)
+        secs.append(time.perf_counter() - t)
+        patches = r.patches
+    print(json.dumps({"seconds": secs, "patches": patches,
+                      "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n-synthetic", type=int, default=40)
+    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--skip-timing", action="store_true")
+    ap.add_argument("--skip-baseline", action="store_true")
+    ap.add_argument("--_time", dest="time_photo", default=None, help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.time_photo is not None:
+        _timing_child(a.time_photo, a.runs)
+        return 0
+
+    import torch
+
+    from stillwave.segment.build import WATER_RECORD, build_water, build_water_from_tflite
+
+    t0 = time.time()
+    comps = list(heldout_composites(a.n_synthetic))
+    photos = list(hand_masks())
+    res: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
+                             "loadavg_start": os.getloadavg()[0]}}
+    rec = json.loads(WATER_RECORD.read_text()) if WATER_RECORD.is_file() else {}
+    res["weights"] = {"sha256": rec.get("sha256"), "steps": rec.get("steps"), "git_commit": rec.get("git_commit")}
+    ours = score(build_water(), comps, photos)
+    res["iou_synthetic"] = float(np.mean(ours["synthetic"]))
+    res["iou_synthetic_min"] = float(np.min(ours["synthetic"]))
+    res["iou_photos"] = float(np.mean(list(ours["photos"].values()))) if ours["photos"] else None
+    res["iou_photos_each"] = ours["photos"]
+    res["photo_masks"] = "hand-drawn polygons, bench/segment_masks.json"
+    res["n_synthetic"] = len(comps)
+    if TFLITE.is_file() and not a.skip_baseline:
+        base = score(build_water_from_tflite(TFLITE), comps, photos)
+        res["ade20k_iou_synthetic"] = float(np.mean(base["synthetic"]))
+        res["ade20k_iou_photos"] = float(np.mean(list(base["photos"].values()))) if base["photos"] else None
+        res["ade20k_iou_photos_each"] = base["photos"]
+        agree = importer_agreement()
+        if agree:
+            res["importer_agreement"] = agree["mean"]
+            res["importer_agreement_min"] = agree["min"]
+    if not a.skip_timing:
+        big = PHOTOS / "lomiri-Bridge_by_Sander_Klootwijk.jpg"
+        out = subprocess.run([sys.executable, __file__, "--_time", str(big) if big.is_file() else "", "--runs", str(a.runs)],
+                             capture_output=True, text=True)
+        if out.returncode != 0:
+            print(out.stderr[-3000:], file=sys.stderr)
+        else:
+            t = json.loads(out.stdout.strip().splitlines()[-1])
+            res["seconds_4032x3024"] = float(np.median(t["seconds"]))
+            res["seconds_4032x3024_runs"] = t["seconds"]
+            res["patches_4032x3024"] = t["patches"]
+            res["peak_rss_mb_4032x3024"] = t["peak_rss_mb"]
+            res["timing_photo"] = big.name if big.is_file() else "synthetic stand-in"
+    res["machine"]["loadavg_end"] = os.getloadavg()[0]
+    res["bench_seconds"] = time.time() - t0
+    print(json.dumps(res))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
