@@ -15,10 +15,12 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import InputError, StillwaveError
+from ..errors import InputError, NoWaterError, StillwaveError
 from ..scene import Scene, create_scene
 
 EXAMPLE = "lake.jpg"
+#: Less water than this (fraction of the photo) is refused: there is nothing to animate.
+MIN_WATER_FRACTION = 0.005
 
 
 def example_photo() -> Path:
@@ -133,6 +135,13 @@ def run(args) -> int:
             _stage_cmd(["segment", str(out)] + (["--mask", str(args.mask)] if args.mask else []))
         times["segment"] = time.perf_counter() - t
         scene = Scene.open(out)
+        frac = float((scene.mask() >= 128).mean())
+        if frac < MIN_WATER_FRACTION:
+            raise NoWaterError(
+                f"{'your mask' if args.mask else 'the photo'} has almost no water ({frac * 100:.2f}% of the photo; "
+                f"at least {MIN_WATER_FRACTION * 100:.1f}% is needed)"
+                + ("" if args.mask else "; if it does show water, pass a mask with --mask FILE (white = water)")
+            )
 
         # 3. reflection texture
         banner(3, "reflect", "predicting the reflection texture")
@@ -184,8 +193,8 @@ def run(args) -> int:
               f"{'--example' if args.example else photo} -o {out} --resume` continues", file=sys.stderr)
         return 130
     except StillwaveError:
-        if created_here and out.is_dir() and not Scene.is_scene(out):
-            shutil.rmtree(out, ignore_errors=True)  # nothing partial left behind
+        if created_here and out.is_dir():
+            shutil.rmtree(out, ignore_errors=True)  # a refused run leaves nothing behind
         raise
 
     scene = Scene.open(out)

@@ -83,7 +83,9 @@ def run(args) -> int:
     params = chosen_params(scene, args.params, args.set, args.index, quiet=args.quiet)
     size = parse_size(args.size) if args.size else default_size(scene.size)
     settings = settings_from_args(args, loop_seconds=args.seconds)
-    images = scene_images(scene, quiet=args.quiet)
+    window = fit_window(scene.size, size)
+    need = (int(size[0] / (window[2] - window[0]) + 1), int(size[1] / (window[3] - window[1]) + 1))
+    images = scene_images(scene, max_size=need, quiet=args.quiet)
     t0 = time.perf_counter()
     if ext in STILL_FORMATS:
         window = fit_window(images.size, size)
