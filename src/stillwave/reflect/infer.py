@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from ..errors import NoWaterError
+from .net import ReflectionUNet, fuse_batchnorm
 
 __all__ = [
     "PATCH",
@@ -213,6 +214,8 @@ def predict_reflection(
         raise ValueError(f"predict_reflection: mask must be {photo.shape[:2]} uint8, got {mask.shape} {mask.dtype}")
     if not (mask >= WATER_THRESHOLD).any():
         raise NoWaterError("the water mask is empty: there is no water to take a reflection from")
+    if isinstance(net, ReflectionUNet):
+        net = fuse_batchnorm(net)
     predict = _torch_predictor(net) if isinstance(net, torch.nn.Module) else net
     h, w = mask.shape
     scale = 1.0 if not s.work_size or max(h, w) <= s.work_size else s.work_size / max(h, w)

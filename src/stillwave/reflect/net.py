@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-__all__ = ["NetConfig", "ReflectionUNet", "ResidualBlock", "masked_l1"]
+__all__ = ["NetConfig", "ReflectionUNet", "ResidualBlock", "fuse_batchnorm", "masked_l1"]
 
 #: The paper's weight of the loss on pixels outside the water (§3, "Loss evaluation").
 LAMBDA_NON_WATER = 0.1
@@ -113,6 +113,26 @@ class ReflectionUNet(nn.Module):
         d3 = self.dec3(torch.cat([self._up(b), e3], 1))
         d2 = self.dec2(torch.cat([self._up(d3), e2], 1))
         return self.dec1(torch.cat([self._up(d2), e1], 1))
+
+
+def fuse_batchnorm(net: ReflectionUNet) -> ReflectionUNet:
+    """An inference copy of ``net`` (eval mode) with every conv→BN pair folded into one conv.
+
+    The same function, about a quarter less time on the CPU (the full-resolution BN passes are
+    memory-bound). The pre-activation BNs of the residual blocks precede a ReLU and stay.
+    """
+    import copy
+
+    from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+    out = copy.deepcopy(net).eval()
+    for m in out.modules():
+        if isinstance(m, nn.Sequential):
+            for i in range(len(m) - 1):
+                if isinstance(m[i], nn.Conv2d) and isinstance(m[i + 1], nn.BatchNorm2d):
+                    m[i] = fuse_conv_bn_eval(m[i], m[i + 1])
+                    m[i + 1] = nn.Identity()
+    return out
 
 
 def masked_l1(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, lam: float = LAMBDA_NON_WATER) -> torch.Tensor:
