@@ -6,7 +6,7 @@ Tolerances (8-bit sRGB levels, over the water pixels of a 192x108 frame, grid 12
   a march step or a mip sample can land the other side of a mask edge); measured: mean 0.003,
   max 1 level;
 - precomputed collisions: mean <= 1.0 and at most 3% beyond 8 levels (the supplemental's
-  approximation: 16 directions per 4x4 block); measured: mean 0.43, 1.1% beyond 8 levels;
+  approximation: 16 directions per 4x4 block); measured: mean 0.41, 1.0% beyond 8 levels;
 - outside the mask the photo is untouched: exactly equal.
 """
 

@@ -90,11 +90,20 @@
   let P;  // programs
   try {
     P = {};
-    for (const name of Object.keys(SW_GLSL.programs)) P[name] = SWGL.program(gl, name);
+    for (const name of ["phase", "fft", "fields", "downsample", "precompute"]) P[name] = SWGL.program(gl, name);
   } catch (e) { fail(String(e.message || e)); throw e; }
   const vao = gl.createVertexArray();
   gl.bindVertexArray(vao);
 
+  // the frame program's compile-time variants, built on first use
+  const MODES = { full: 0, precomputed: 1, nowalls: 2 };
+  const waterPrograms = {};
+  function waterProgram() {
+    const defs = { MODE: MODES[state.mode] ?? 1, BALLS: state.balls.length ? 1 : 0, DEBUG: state.debug | 0 };
+    const key = `${defs.MODE}:${defs.BALLS}:${defs.DEBUG}`;
+    if (!waterPrograms[key]) waterPrograms[key] = SWGL.program(gl, "water", defs);
+    return waterPrograms[key];
+  }
   function U(prog, name) { const l = prog.loc[name]; return l === undefined ? null : l; }
   function draw(fb, w, h) {
     gl.bindFramebuffer(gl.FRAMEBUFFER, fb);
@@ -226,15 +235,13 @@
   let photoTex = [], reflTex = [];
   function framePass() {
     const p = state.params;
-    const pr = P.water;
+    const pr = waterProgram();
     gl.useProgram(pr.p);
     cameraUniforms(pr);
     const i0 = Math.min(Math.floor(state.tl), photoTex.length - 1), i1 = Math.min(i0 + 1, photoTex.length - 1);
     SWGL.bindTextures(gl, pr, { uSurfA: surfA, uSurfB: surfB, uMask: maskTex, uBoundary: boundaryTex, uHits: hitsTex,
       uPhoto0: photoTex[i0], uPhoto1: photoTex[i1], uRefl0: reflTex[i0], uRefl1: reflTex[i1] });
     gl.uniform1f(U(pr, "uBlend"), state.tl - i0);
-    gl.uniform1i(U(pr, "uMode"), state.mode === "full" ? 0 : 1);
-    gl.uniform1i(U(pr, "uDebug"), state.debug | 0);
     gl.uniform1f(U(pr, "uPix"), 2.0 * Math.tan(p.fov * Math.PI / 360) * (state.window[3] - state.window[1]) / OUT_H);
     gl.uniform1f(U(pr, "uPatch"), p.patch_size);
     gl.uniform1f(U(pr, "uGrid"), GRID);

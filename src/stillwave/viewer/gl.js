@@ -11,10 +11,10 @@ const SWGL = (() => {
     }
     return s;
   }
-  function program(gl, name) {
+  function program(gl, name, defines = {}) {
     const p = gl.createProgram();
     gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, SW_GLSL.fullscreenVS, name + " (vertex)"));
-    gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, SW_GLSL.source(name), name));
+    gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, SW_GLSL.source(name, defines), name));
     gl.linkProgram(p);
     if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(`program ${name}: ${gl.getProgramInfoLog(p)}`);
     const loc = {};

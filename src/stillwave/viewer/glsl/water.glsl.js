@@ -9,42 +9,55 @@ uniform sampler2D uPhoto1;
 uniform sampler2D uRefl0;
 uniform sampler2D uRefl1;
 uniform float uBlend;      // time-lapse: weight of set 1's textures
-uniform int uMode;         // 0: full march, 1: precomputed collisions
 uniform float uPix;        // angular size of one output pixel (tangent units)
-uniform int uDebug;        // 0: the frame; 1: the texture sample T; 2: Fresnel F (for tests)
 out vec4 outColor;
 
 vec3 photoAt(vec2 uv) { return mix(texture(uPhoto0, uv).rgb, texture(uPhoto1, uv).rgb, uBlend); }
 vec3 reflAt(vec2 uv) { return mix(texture(uRefl0, uv).rgb, texture(uRefl1, uv).rgb, uBlend); }
 
+// compile-time variants (a uniform branch still costs its dead side on some GPUs and on
+// SwiftShader): MODE 0 full march, 1 precomputed collisions, 2 no walls (benchmark floor);
+// BALLS 0/1; DEBUG 0 the frame, 1 T, 2 F, 3/4 texture u/v, 5/6/7 r (16-bit encodings, tests)
+#ifndef MODE
+#define MODE 1
+#endif
+#ifndef BALLS
+#define BALLS 0
+#endif
+#ifndef DEBUG
+#define DEBUG 0
+#endif
 void main() {
   ivec2 pix = ivec2(int(gl_FragCoord.x), int(uOutSize.y) - 1 - int(gl_FragCoord.y));
   vec2 uv = pixelUV(vec2(pix) + 0.5);
   vec3 ph = photoAt(uv);
   float alpha = texture(uMask, uv).x;
   vec3 d = camRay(uv);
-  vec3 eye = vec3(0.0, uCamH, 0.0);
   float t0 = d.y < -1e-4 ? uCamH / -d.y : 1e30;
-
+#if BALLS
   // a ball seen directly, above the water line
-  int bi = -1; vec3 bc; float tb = -1.0;
-  if (uBallCount > 0) {
-    tb = hitBalls(eye, d, 0.0, bi, bc);
-    if (tb > 0.0 && eye.y + tb * d.y < bc.y - BALL_FLOAT * uBalls[bi].z) tb = -1.0;
-  }
+  vec3 eye = vec3(0.0, uCamH, 0.0);
+  int bi = -1; vec3 bc;
+  float tb = hitBalls(eye, d, 0.0, bi, bc);
+  if (tb > 0.0 && eye.y + tb * d.y < bc.y - BALL_FLOAT * uBalls[bi].z) tb = -1.0;
   if (alpha <= 0.0 || t0 > MAX_DISTANCE) {
     outColor = vec4(tb > 0.0 ? ballShade(bi, bc, eye + tb * d) : ph, 1.0);
     return;
   }
+#else
+  if (alpha <= 0.0 || t0 > MAX_DISTANCE) { outColor = vec4(ph, 1.0); return; }
+#endif
   float fade = (-d.y - 1e-4) / HORIZON_FADE;
   if (fade < 1.0) alpha *= fade;
   float lod = footprintLod(t0, uPix, d.y);
   vec3 p; vec2 slope;
   intersectSurface(d, t0, lod, p, slope);
+#if BALLS
   if (tb > 0.0 && tb < length(p - eye)) {
     outColor = vec4(ballShade(bi, bc, eye + tb * d), 1.0);
     return;
   }
+#endif
   vec3 n = vec3(-slope.x, 1.0, -slope.y) / sqrt(slope.x * slope.x + 1.0 + slope.y * slope.y);
   float cosi = -dot(d, n);
   if (cosi < 0.0) cosi = -cosi;  // a facet facing away: use its mirror
@@ -54,39 +67,40 @@ void main() {
   r.y = max(r.y, MIN_REFLECT_FRACTION * -d.y);
   r = normalize(r);
   float fr = fresnelTerm(cosi);
-
-  if (uDebug >= 3) {  // 3, 4: texture coordinate; 5, 6, 7: (r + 1) / 2; 16 bits (high, low byte)
-    vec2 tuv = reflectFullMarch(p, r);
-    float val = uDebug == 3 ? tuv.x : uDebug == 4 ? tuv.y : 0.5 * (1.0 + (uDebug == 5 ? r.x : uDebug == 6 ? r.y : r.z));
-    float x = floor(clamp(val, 0.0, 1.0) * 65535.0 + 0.5);
-    outColor = vec4(floor(x / 256.0) / 255.0, mod(x, 256.0) / 255.0, 0.0, 1.0);
-    return;
-  }
-  vec3 tcol;
-  if (uMode == 1) {
-    vec2 uvA, uvB; float wB;
-    reflectPrecomputed(pix, p, r, uvA, uvB, wB);
-    tcol = mix(reflAt(uvA), reflAt(uvB), wB);
-  } else {
-    tcol = reflAt(reflectFullMarch(p, r));
-  }
+#if DEBUG >= 3
+  vec2 tuv = reflectFullMarch(p, r);
+  float val = DEBUG == 3 ? tuv.x : DEBUG == 4 ? tuv.y : 0.5 * (1.0 + (DEBUG == 5 ? r.x : DEBUG == 6 ? r.y : r.z));
+  float x = floor(clamp(val, 0.0, 1.0) * 65535.0 + 0.5);
+  outColor = vec4(floor(x / 256.0) / 255.0, mod(x, 256.0) / 255.0, 0.0, 1.0);
+  return;
+#endif
+#if MODE == 1
+  vec3 tcol = reflAt(reflectPrecomputed(pix, p, r));
+#elif MODE == 2
+  vec3 tcol = reflAt(missUV(p, r));
+#else
+  vec3 tcol = reflAt(reflectFullMarch(p, r));
+#endif
   vec3 refl = REFLECT_TEXTURE_WEIGHT * tcol + (1.0 - REFLECT_TEXTURE_WEIGHT) * shRadiance(r);
   vec3 oc = uOC;
-  if (uBallCount > 0) {
-    if (uBallReflection == 1) {
-      int ri; vec3 rc;
-      float tr = hitBalls(p, r, 1e-3, ri, rc);
-      if (tr > 0.0) refl = ballShade(ri, rc, p + tr * r);  // the ball in the reflection
-    }
-    if (uBallRefraction == 1) {
-      vec3 rt = refract(d, n, 1.0 / WATER_IOR);
-      int ui; vec3 uc;
-      float tu = hitBalls(p, rt, 1e-3, ui, uc);          // and seen through the water
-      if (tu > 0.0) oc = mix(oc, ballShade(ui, uc, p + tu * rt), exp(-tu / UNDERWATER_LENGTH));
-    }
+#if BALLS
+  if (uBallReflection == 1) {
+    int ri; vec3 rc;
+    float tr = hitBalls(p, r, 1e-3, ri, rc);
+    if (tr > 0.0) refl = ballShade(ri, rc, p + tr * r);  // the ball in the reflection
   }
-  if (uDebug == 1) { outColor = vec4(tcol, 1.0); return; }
-  if (uDebug == 2) { outColor = vec4(vec3(fr), 1.0); return; }
+  if (uBallRefraction == 1) {
+    vec3 rt = refract(d, n, 1.0 / WATER_IOR);
+    int ui; vec3 uc;
+    float tu = hitBalls(p, rt, 1e-3, ui, uc);          // and seen through the water
+    if (tu > 0.0) oc = mix(oc, ballShade(ui, uc, p + tu * rt), exp(-tu / UNDERWATER_LENGTH));
+  }
+#endif
+#if DEBUG == 1
+  outColor = vec4(tcol, 1.0); return;
+#elif DEBUG == 2
+  outColor = vec4(vec3(fr), 1.0); return;
+#endif
   vec3 col = clamp(refl * (fr + (1.0 - fr) * oc), 0.0, 1.0);
   outColor = vec4(alpha * col + (1.0 - alpha) * ph, 1.0);
 }
@@ -101,6 +115,8 @@ SW_GLSL.programs = {
   water: ["header", "constants", "camera", "surface", "walls", "precomputeCommon", "reflectPrecomputed",
           "shading", "balls", "water"],
 };
-SW_GLSL.source = function (name) {
-  return SW_GLSL.programs[name].map((k) => (k === "constants" ? SW_GLSL.kernelConstants + SW_GLSL[k] : SW_GLSL[k])).join("\n");
+SW_GLSL.source = function (name, defines = {}) {
+  const defs = Object.entries(defines).map(([k, v]) => `#define ${k} ${v}\n`).join("");
+  return SW_GLSL.programs[name].map((k) => (k === "header" ? SW_GLSL[k] + defs
+    : k === "constants" ? SW_GLSL.kernelConstants + SW_GLSL[k] : SW_GLSL[k])).join("\n");
 };

@@ -1,0 +1,100 @@
+"""Benchmark of the real-time viewer in headless Debian chromium (WebGL2 on SwiftShader, i.e. the CPU).
+
+    nice -n 10 python bench/viewer.py [--grid 512] [--frames 4]
+
+Renders a synthetic 16:9 scene (sky, shore, trees, a building, water) at 1280x720 and 3840x2160,
+with the reflection from the precomputed collisions (supplemental "Rendering optimizations")
+and from the full per-pixel march, and at two march lengths to show that the precomputed frame's
+cost does not depend on the march length. The last line printed is one JSON object.
+Times are wall-clock per frame with the GPU synchronised after each stage (readPixels of one
+pixel); "ms_per_frame_*" include the FFT ocean, "ms_shading_*" only the frame pass.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT))
+
+from stillwave.viewer.build import ViewerSettings, build_viewer_html  # noqa: E402
+from tests.viewer.conftest import BROWSER_ARGS, CHROMIUM  # noqa: E402
+from tests.viewer.scenes import TEST_PARAMS, synthetic_scene  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--grid", type=int, default=512, help="FFT grid (default 512, the renderer's default)")
+    ap.add_argument("--frames", type=int, default=4, help="timed frames per 720p case (default 4)")
+    ap.add_argument("--frames-4k", type=int, default=2, help="timed frames at 3840x2160 (default 2)")
+    ap.add_argument("--steps", type=int, nargs=2, default=(32, 128), help="the two march lengths (default 32 128)")
+    args = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    photo, mask, refl = synthetic_scene(1280, 720)
+    html = build_viewer_html(photo, mask, refl, TEST_PARAMS, ViewerSettings(grid=args.grid))
+    tmp = Path(tempfile.mkdtemp(prefix="stillwave-bench-"))
+    page_path = tmp / "viewer.html"
+    page_path.write_text(html)
+    url = page_path.as_uri()
+    results: dict[str, object] = {"grid": args.grid, "renderer": None, "cpu_count": os.cpu_count()}
+    t_start = time.time()
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=BROWSER_ARGS)
+        page = browser.new_page(viewport={"width": 1280, "height": 800})
+        errors: list[str] = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+
+        def run(w: int, h: int, mode: str, steps: int, frames: int) -> dict:
+            page.goto(f"{url}?w={w}&h={h}&paused=1&mode={mode}&steps={steps}")
+            page.evaluate("SW.ready")
+            r = page.evaluate(f"SW.timeFrames({frames}, '{mode}')")
+            print(f"{w}x{h} {mode:11s} steps={steps:3d}: {r['ms_per_frame']:8.1f} ms/frame "
+                  f"(ocean {r['ms_ocean']:.1f}, shading {r['ms_shading']:.1f}, precompute once {r['ms_precompute']:.1f})",
+                  flush=True)
+            return r
+
+        page.goto(f"{url}?w=64&paused=1")
+        page.evaluate("SW.ready")
+        results["renderer"] = page.evaluate("""() => { const gl = document.createElement('canvas').getContext('webgl2');
+            const e = gl.getExtension('WEBGL_debug_renderer_info'); return e ? gl.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; }""")
+        s0, s1 = args.steps
+        pre = run(1280, 720, "precomputed", s0, args.frames)
+        full = run(1280, 720, "full", s0, args.frames)
+        pre_long = run(1280, 720, "precomputed", s1, args.frames)
+        full_long = run(1280, 720, "full", s1, args.frames)
+        pre4k = run(3840, 2160, "precomputed", s0, args.frames_4k)
+        browser.close()
+    if errors:
+        print("page errors:", errors, file=sys.stderr)
+        return 1
+    results.update({
+        "ms_per_frame_720p_precomputed": round(pre["ms_per_frame"], 2),
+        "ms_per_frame_720p_full_march": round(full["ms_per_frame"], 2),
+        "ms_per_frame_2160p_precomputed": round(pre4k["ms_per_frame"], 2),
+        "speedup_full_over_precomputed": round(full["ms_per_frame"] / pre["ms_per_frame"], 2),
+        "ms_shading_720p_precomputed": round(pre["ms_shading"], 2),
+        "ms_shading_720p_full_march": round(full["ms_shading"], 2),
+        "speedup_shading_only": round(full["ms_shading"] / pre["ms_shading"], 2),
+        "ms_ocean_fft": round(pre["ms_ocean"], 2),
+        "ms_precompute_720p": round(pre["ms_precompute"], 2),
+        "ms_precompute_2160p": round(pre4k["ms_precompute"], 2),
+        f"ms_shading_720p_precomputed_steps{s1}": round(pre_long["ms_shading"], 2),
+        f"ms_shading_720p_full_march_steps{s1}": round(full_long["ms_shading"], 2),
+        f"speedup_shading_only_steps{s1}": round(full_long["ms_shading"] / pre_long["ms_shading"], 2),
+        "march_steps": list(args.steps),
+        "seconds": round(time.time() - t_start, 1),
+    })
+    print(json.dumps(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
