@@ -87,6 +87,7 @@ class SceneImages:
     reflection: np.ndarray
     boundary: np.ndarray = field(repr=False)
     water_dist: np.ndarray = field(repr=False)
+    _backdrops: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def from_arrays(cls, photo: np.ndarray, mask: np.ndarray, reflection: np.ndarray | None = None) -> "SceneImages":
@@ -179,8 +180,16 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
 
 
 def _backdrop(images: SceneImages, window: Sequence[float], w: int, h: int) -> np.ndarray:
-    out = np.empty((h, w, 4), dtype=np.float32)
-    sample_backdrop(_window(window), images.photo, images.mask, out)
+    """The photo and opacity resampled to the output (camera-independent: cached per images,
+    so the frames of a video and the candidates of a search compute it once)."""
+    key = (tuple(float(x) for x in window), w, h)
+    out = images._backdrops.get(key)
+    if out is None:
+        out = np.empty((h, w, 4), dtype=np.float32)
+        sample_backdrop(_window(window), images.photo, images.mask, out)
+        if len(images._backdrops) >= 4:
+            images._backdrops.pop(next(iter(images._backdrops)))
+        images._backdrops[key] = out
     return out
 
 
