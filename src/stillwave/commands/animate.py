@@ -45,6 +45,7 @@ def register(sub) -> None:
     p.add_argument("--mask", metavar="FILE", help="your own water mask (white = water) instead of the network's")
     p.add_argument("--seed", type=int, default=0, help="seed of the search and the waves (default 0)")
     p.add_argument("--budget-seconds", type=float, default=60.0, help="time for the parameter search (default 60)")
+    p.add_argument("--max-evals", type=int, default=None, help="also stop the search after this many evaluations (reproducible runs)")
     p.add_argument("--size", metavar="WxH", help="video size (default: the photo's, longest side at most 1920)")
     p.add_argument("--seconds", type=float, default=8.0, help="loop length (default 8)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
@@ -161,7 +162,8 @@ def run(args) -> int:
             print("  kept the fitted parameters", file=sys.stderr)
         else:
             resume = ["--resume"] if args.resume and (out / "fit.jsonl").is_file() else []
-            rc = _stage_cmd(["fit", str(out), "--budget-seconds", str(args.budget_seconds), "--quiet"] + seed + resume)
+            evals = ["--max-evals", str(args.max_evals)] if args.max_evals else []
+            rc = _stage_cmd(["fit", str(out), "--budget-seconds", str(args.budget_seconds), "--quiet"] + seed + resume + evals)
             if rc != 0:
                 raise StillwaveError("the parameter search was interrupted; rerun with --resume to finish it")
         times["fit"] = time.perf_counter() - t

@@ -1,0 +1,57 @@
+"""`stillwave animate` end to end on a small photo with tiny budgets: every output exists and is
+valid, and the same seed gives the same parameters."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import imageio_ffmpeg
+import pytest
+from PIL import Image
+
+from stillwave.commands.animate import example_photo
+from stillwave.scene import Scene
+
+
+@pytest.fixture(scope="module")
+def small_photo(tmp_path_factory):
+    d = tmp_path_factory.mktemp("e2e")
+    im = Image.open(example_photo()).convert("RGB").resize((320, 200), Image.LANCZOS)
+    im.save(d / "lake.jpg", quality=92)
+    return d / "lake.jpg"
+
+
+def _animate(photo, out, *extra):
+    r = subprocess.run(
+        [sys.executable, "-m", "stillwave", "animate", str(photo), "-o", str(out), "--seed", "3",
+         "--budget-seconds", "120", "--max-evals", "60", "--seconds", "1", "--fps", "10", "--size", "320x200", *extra],
+        capture_output=True, text=True, timeout=900,
+    )
+    assert r.returncode == 0, r.stderr[-4000:]
+    return r
+
+
+@pytest.mark.slow
+def test_animate_end_to_end(small_photo, tmp_path):
+    out1, out2 = tmp_path / "a", tmp_path / "b"
+    r = _animate(small_photo, out1)
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert set(summary["stages"]) >= {"scene", "segment", "reflect", "fit", "render"}
+    s = Scene.open(out1)
+    for f in ("scene.json", "mask.png", "reflection.png", "fit.jsonl", "fit.png", "best.png", "loop.mp4", "viewer.html"):
+        assert (out1 / f).is_file() and (out1 / f).stat().st_size > 0, f
+    assert Image.open(out1 / "mask.png").size == (320, 200)
+    assert Image.open(out1 / "reflection.png").size == (320, 200)
+    gen = imageio_ffmpeg.read_frames(str(out1 / "loop.mp4"))
+    meta = next(gen)
+    assert tuple(meta["size"]) == (320, 200) and sum(1 for _ in gen) == 10
+    assert "<canvas" in (out1 / "viewer.html").read_text()
+    p1 = s.params()
+    # --resume on a finished run keeps everything and does no work again
+    r = _animate(small_photo, out1, "--resume")
+    assert "kept" in r.stderr
+    # the same seed, another folder: the same parameters
+    _animate(small_photo, out2)
+    assert Scene.open(out2).params() == p1
