@@ -63,5 +63,5 @@ def add_param_options(p) -> None:
     p.add_argument("--index", type=int, default=0, help="which parameter set of a time-lapse scene to use (default 0)")
     p.add_argument(
         "--set", action="append", metavar="NAME=VALUE", default=[],
-        help="edit one parameter, e.g. --set windspeed=12 --set fov=60 (repeatable; names as in --list-params)",
+        help="edit one parameter, e.g. --set windspeed=12 --set fov=60 (repeatable; the names are listed at the end of --help)",
     )
