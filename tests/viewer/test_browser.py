@@ -208,3 +208,80 @@ def test_time_lapse(scene, tmp_path, open_page):
     water = m >= 128
     da, dc = np.abs(b.astype(int) - a)[water].mean(), np.abs(c.astype(int) - a)[water].mean()
     assert 0 < da < dc
+
+
+def test_page_derives_the_mask_and_boundary_map_exactly(scene, tmp_path, open_page):
+    import base64
+
+    from stillwave.render.camera import boundary_map
+
+    ph, m, rf = scene
+    soft = m.copy()
+    soft[55:60] = np.arange(5, dtype=np.uint8)[:, None] * 50 + 20  # a soft edge
+    soft[80:83, 20:40] = 0  # an island
+    p = tmp_path / "v.html"
+    p.write_text(build_viewer_html(ph, soft, rf, TEST_PARAMS, ViewerSettings(grid=16)))
+    vp = open_page(p)
+    got = vp.eval("SW.maskAndBoundary()")
+    mask = np.frombuffer(base64.b64decode(got["mask"]), np.uint8).reshape(m.shape)
+    bmap = np.frombuffer(base64.b64decode(got["boundary"]), np.float32).reshape(m.shape)
+    assert np.array_equal(mask, soft)
+    assert np.array_equal(bmap, boundary_map(soft))
+
+
+def test_play_pause_and_zoom(scene, page_path, open_page):
+    vp = open_page(page_path, "w=192")  # playing
+    vp.page.wait_for_function("() => SW.state.time > 0.05")
+    vp.page.click("#play")  # pause
+    t = vp.eval("SW.state.time")
+    vp.page.wait_for_timeout(300)
+    assert vp.eval("SW.state.time") == t
+    vp.eval("SW.setMode('precomputed')")
+    full = vp.frame(1.0)
+    # wheel zoom about the canvas centre refreshes the precompute and matches the offline window
+    box = vp.page.locator("#view").bounding_box()
+    vp.page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    vp.page.mouse.wheel(0, -100)
+    window = vp.eval("SW.state.window")
+    assert window[2] - window[0] < 1.0
+    zoomed = vp.frame(1.0)
+    assert not np.array_equal(zoomed, full)
+    ref = _offline(scene, TEST_PARAMS, 1.0, window=tuple(window))
+    d = np.abs(zoomed.astype(int) - ref.astype(int))
+    assert d.mean() <= PRECOMPUTED_TOL[0] and (d.max(-1) > 8).mean() <= PRECOMPUTED_TOL[1]
+
+
+PHOTO = Path(__file__).resolve().parents[2] / ".." / "shared" / "photos" / "sklearn-china.jpg"
+
+
+@pytest.mark.skipif(not PHOTO.exists(), reason=f"development photo {PHOTO} is not on this machine")
+def test_real_photo_scene_from_its_folder(tmp_path, open_page):
+    """A real JPEG scene folder (hand-made mask: the lower quarter; reflection: the photo
+    mirrored about that line): the JPEG travels as itself and is decoded like PIL decodes it."""
+    from PIL import Image
+
+    from stillwave.scene import create_scene
+    from stillwave.viewer.build import build_viewer_from_scene
+
+    photo = np.asarray(Image.open(PHOTO).convert("RGB"))
+    h, w = photo.shape[:2]
+    shore = int(0.75 * h)
+    mask = np.zeros((h, w), np.uint8)
+    mask[shore:] = 255
+    refl = photo.copy()
+    refl[shore:] = photo[2 * shore - np.arange(shore, h) - 1]
+    Image.fromarray(mask).save(tmp_path / "m.png")
+    Image.fromarray(refl).save(tmp_path / "r.png")
+    scene = create_scene(PHOTO, tmp_path / "scene", mask_path=tmp_path / "m.png", reflection_path=tmp_path / "r.png")
+    html = build_viewer_from_scene(scene.root, ViewerSettings(grid=32))
+    assert "data:image/jpeg;base64," in html
+    p = tmp_path / "viewer.html"
+    p.write_text(html)
+    vp = open_page(p, f"w={w // 4}&paused=1")
+    a, b = vp.frame(0.0), vp.frame(3.0)
+    assert vp.errors == [] and vp.requests == [vp.url]
+    rows = (np.arange(a.shape[0]) + 0.5) / a.shape[0]
+    water_rows = rows * h >= shore + 4
+    land_rows = rows * h < shore - 4
+    assert np.abs(a[water_rows].astype(int) - b[water_rows]).mean() > 1.0
+    assert np.array_equal(a[land_rows], b[land_rows])

@@ -98,3 +98,10 @@ def test_serve_binds_localhost_only():
     finally:
         srv.shutdown()
         srv.server_close()
+
+
+def test_large_scenes_are_downscaled():
+    ph, m, rf = synthetic_scene(256, 144)
+    d = _data(build_viewer_html(ph, m, rf, None, ViewerSettings(grid=16, max_size=128)))
+    assert (d["width"], d["height"]) == (128, 72)
+    assert d["sets"] == [Params().to_dict()]  # no fitted parameters yet: the defaults

@@ -82,6 +82,11 @@
   const gl = canvas.getContext("webgl2", { antialias: false, alpha: false, depth: false, stencil: false,
     preserveDrawingBuffer: true, premultipliedAlpha: false, powerPreference: "high-performance" });
   if (!gl) { fail("This page needs WebGL2, which this browser does not provide."); return; }
+  const maxTex = gl.getParameter(gl.MAX_TEXTURE_SIZE);
+  if (Math.max(DATA.width, DATA.height) > maxTex) {
+    fail(`The scene's images (${DATA.width}x${DATA.height}) exceed this GPU's texture limit (${maxTex}); rebuild with stillwave view --max-size ${maxTex}.`);
+    return;
+  }
   if (!gl.getExtension("EXT_color_buffer_float")) { fail("This page needs the WebGL2 extension EXT_color_buffer_float."); return; }
   const floatLinear = !!gl.getExtension("OES_texture_float_linear");
   const SURF_FORMAT = floatLinear ? gl.RGBA32F : gl.RGBA16F;
@@ -115,13 +120,44 @@
   const W = DATA.width, H = DATA.height, GRID = SETTINGS.grid;
   const LEVELS = Math.round(Math.log2(GRID)) + 1;
   gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
-  const maskTex = SWGL.texture(gl, W, H, gl.R8, gl.RED, gl.UNSIGNED_BYTE, SWGL.b64bytes(DATA.mask), { filter: gl.LINEAR });
-  const boundaryTex = SWGL.texture(gl, W, H, gl.R32F, gl.RED, gl.FLOAT,
-    new Float32Array(SWGL.b64bytes(DATA.boundary).buffer));
+  let maskTex = null, boundaryTex = null, MASK_BYTES = null, BOUNDARY = null;
   const XI = new Float32Array(SWGL.b64bytes(DATA.noise).buffer);
+  // the mask's bytes, exactly: decode the PNG into a texture and read it back
+  async function maskBytes(uri) {
+    const t = await imageTexture(uri);
+    const fb = SWGL.framebuffer(gl, [t]);
+    const px = new Uint8Array(W * H * 4);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, fb);
+    gl.readPixels(0, 0, W, H, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+    gl.deleteFramebuffer(fb);
+    gl.deleteTexture(t);
+    const out = new Uint8Array(W * H);
+    for (let i = 0; i < W * H; i++) out[i] = px[4 * i];  // texture row 0 = the image's top row
+    return out;
+  }
+  // stillwave.render.camera.boundary_map: for each non-water pixel, the NDC y of the top edge of
+  // the water below it in its column (the wall proxy's footing); NO_BOUNDARY elsewhere
+  const NO_BOUNDARY = 9.0, MASK_THRESHOLD = 128;
+  function boundaryMap(mask) {
+    const out = new Float32Array(W * H);
+    for (let x = 0; x < W; x++) {
+      let cur = NO_BOUNDARY;
+      for (let y = H - 1; y >= 0; y--) {
+        if (mask[y * W + x] >= MASK_THRESHOLD) {
+          out[y * W + x] = NO_BOUNDARY;
+          cur = 1.0 - 2.0 * (y / H);
+        } else {
+          out[y * W + x] = cur;
+        }
+      }
+    }
+    return out;
+  }
   async function imageTexture(uri) {
     const bytes = SWGL.b64bytes(uri.slice(uri.indexOf(",") + 1));
-    const bmp = await createImageBitmap(new Blob([bytes], { type: "image/png" }),
+    const mime = uri.slice(5, uri.indexOf(";"));
+    const bmp = await createImageBitmap(new Blob([bytes], { type: mime }),
       { colorSpaceConversion: "none", premultiplyAlpha: "none", imageOrientation: "none" });
     const t = SWGL.texture(gl, bmp.width, bmp.height, gl.RGBA8, gl.RGBA, gl.UNSIGNED_BYTE, null, { filter: gl.LINEAR });
     gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
@@ -403,7 +439,6 @@
     return [w[0] + fx * (w[2] - w[0]), w[1] + fy * (w[3] - w[1])];
   }
   // a ball anchored where the camera ray through (u, v) meets the water plane; false if not water
-  const MASK_BYTES = SWGL.b64bytes(DATA.mask);
   function addBall(u, v, radius, color) {
     const ix = Math.min(W - 1, Math.max(0, Math.floor(u * W))), iy = Math.min(H - 1, Math.max(0, Math.floor(v * H)));
     if (MASK_BYTES[iy * W + ix] < 128) return false;
@@ -506,8 +541,11 @@
         rgb.set(px.subarray(src + i * 4, src + i * 4 + 3), (j * OUT_W + i) * 3);
       }
     }
+    return b64(rgb);
+  }
+  function b64(bytes) {
     let s = "";
-    for (let i = 0; i < rgb.length; i += 8192) s += String.fromCharCode.apply(null, rgb.subarray(i, i + 8192));
+    for (let i = 0; i < bytes.length; i += 8192) s += String.fromCharCode.apply(null, bytes.subarray(i, i + 8192));
     return btoa(s);
   }
   function timeFrames(n, mode) {
@@ -525,6 +563,10 @@
   }
 
   const ready = (async () => {
+    MASK_BYTES = await maskBytes(DATA.mask);
+    BOUNDARY = boundaryMap(MASK_BYTES);
+    maskTex = SWGL.texture(gl, W, H, gl.R8, gl.RED, gl.UNSIGNED_BYTE, MASK_BYTES, { filter: gl.LINEAR });
+    boundaryTex = SWGL.texture(gl, W, H, gl.R32F, gl.RED, gl.FLOAT, BOUNDARY);
     photoTex = await Promise.all(DATA.photos.map(imageTexture));
     reflTex = await Promise.all(DATA.reflections.map(imageTexture));
     buildControls();
@@ -547,5 +589,6 @@
     setWindow, addBall, clearBalls: () => { state.balls = []; dirty.frame = true; }, setTimelapse,
     renderAt: (t) => { state.time = t; renderFrame(true); return { ...timings }; },
     readPixels, timeFrames, timings,
+    maskAndBoundary: () => ({ mask: b64(MASK_BYTES), boundary: b64(new Uint8Array(BOUNDARY.buffer)) }),
   };
 })();

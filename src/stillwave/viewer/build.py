@@ -1,8 +1,9 @@
 """Assemble the viewer page: template + JS + GLSL chunks + the scene's data, all inlined.
 
 Everything the page needs travels inside the one HTML file (file:// forbids sibling files in
-texImage2D): the photo and reflection textures as PNG data: URIs, the mask as raw bytes and the
-wall-proxy boundary map and the seeded wave normals as base64 float32. The parameter sliders
+texImage2D): the photo, reflection texture(s) and mask as PNG data: URIs (lossless), and the
+seeded wave normals as base64 float32. The page derives the wall-proxy boundary map from the
+mask itself (a port of stillwave.render.camera.boundary_map; a test checks they agree). The parameter sliders
 are generated from :data:`stillwave.params.PARAM_SPECS` (names, ranges, defaults, units), so
 the viewer declares no default of its own.
 """
@@ -58,6 +59,9 @@ class ViewerSettings:
     """'dielectric' (exact, n = 1.333) or 'schlick' (F0 = 0.02)."""
     mode: str = "precomputed"
     """'precomputed' (supplemental optimisation) or 'full' (per-pixel march, the reference)."""
+    max_size: int = 3840
+    """longest side of the inlined images; larger scenes are downscaled (area filter), as the
+    offline renderer's SceneImages.resized does. The camera is unchanged (same aspect)."""
 
     def validate(self) -> None:
         if self.grid < 16 or self.grid > 1024 or self.grid & (self.grid - 1):
@@ -72,6 +76,8 @@ class ViewerSettings:
             raise InputError("--loop-seconds must be positive")
         if not (1 <= self.march_steps <= 512):
             raise InputError(f"--march-steps {self.march_steps}: must be between 1 and 512")
+        if self.max_size < 64:
+            raise InputError(f"--max-size {self.max_size}: must be at least 64")
 
 
 def _pkg_text(name: str) -> str:
@@ -144,9 +150,9 @@ def viewer_data(
     settings: ViewerSettings,
     *,
     title: str = "stillwave",
+    photo_uris: Sequence[str | None] | None = None,
 ) -> dict:
     """The JSON object the page reads (everything but the code)."""
-    from ..render.camera import boundary_map
     from ..render.ocean import gaussian_noise
 
     settings.validate()
@@ -156,6 +162,15 @@ def viewer_data(
         _check_images(ph, mask, rf, f"viewer image set {i}")
     params = list(params) or [Params()]
     h, w = mask.shape
+    scale = settings.max_size / max(w, h)
+    if scale < 1.0:
+        from ..render import SceneImages
+
+        nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
+        small = [SceneImages.from_arrays(p, mask, r).resized(nw, nh) for p, r in zip(photos, reflections)]
+        photos, reflections, mask = [s.photo for s in small], [s.reflection for s in small], small[0].mask
+        photo_uris = None  # re-encoded below
+        h, w = mask.shape
     noise = np.asarray(gaussian_noise(settings.grid, settings.seed), dtype=np.float32)  # (grid, grid, 2)
     return {
         "title": title,
@@ -173,10 +188,9 @@ def viewer_data(
         },
         "width": w,
         "height": h,
-        "photos": [_png_data_uri(p) for p in photos],
+        "photos": [u or _png_data_uri(p) for p, u in zip(photos, photo_uris or [None] * len(photos))],
         "reflections": [_png_data_uri(r) for r in reflections],
-        "mask": _b64(mask.astype(np.uint8)),
-        "boundary": _b64(boundary_map(mask).astype(np.float32)),
+        "mask": _png_data_uri(mask),
         "noise": _b64(noise),
         "constants": kernel_constants(),
         "int_constants": list(INT_CONSTANTS),
@@ -197,16 +211,19 @@ def build_viewer_html(
     settings: ViewerSettings | None = None,
     *,
     title: str = "stillwave",
+    photo_uris: Sequence[str | None] | None = None,
 ) -> str:
     """The whole page as one string. ``photos``/``reflections`` may be single arrays or lists
-    (one per parameter set, for the time-lapse)."""
+    (one per parameter set, for the time-lapse). ``photo_uris`` may give a photo's own encoded
+    bytes as a data: URI (a JPEG stays a JPEG) used when the images are not downscaled."""
     if isinstance(photos, np.ndarray):
         photos = [photos]
     if isinstance(reflections, np.ndarray):
         reflections = [reflections]
     if isinstance(params, Params):
         params = [params]
-    data = viewer_data(photos, mask, reflections, params or [], settings or ViewerSettings(), title=title)
+    data = viewer_data(photos, mask, reflections, params or [], settings or ViewerSettings(), title=title,
+                       photo_uris=photo_uris)
     template = _pkg_text("template.html")
     glsl = "\n".join(_pkg_text(f"glsl/{n}") for n in GLSL_FILES)
     js = "\n".join(_pkg_text(n) for n in JS_FILES)
@@ -248,4 +265,11 @@ def build_viewer_from_scene(scene_dir: str | Path, settings: ViewerSettings | No
                 raise InputError(f"scene {scene.root}: {what}.{i} is {a.shape[1]}x{a.shape[0]}, the photo {photo.shape[1]}x{photo.shape[0]}")
         photos.append(ph)
         refls.append(rf)
-    return build_viewer_html(photos, mask, refls, params, settings, title=f"stillwave: {Path(scene.root).resolve().name}")
+    # a JPEG photo travels as its own bytes (several times smaller than a PNG of it)
+    uris: list[str | None] = [None] * len(photos)
+    main_photo = scene.path("photo")
+    if main_photo is not None and main_photo.suffix.lower() in (".jpg", ".jpeg"):
+        uris = ["data:image/jpeg;base64," + base64.b64encode(main_photo.read_bytes()).decode("ascii")]
+        uris += [None if files.get(f"photo.{i}") else uris[0] for i in range(1, len(photos))]
+    return build_viewer_html(photos, mask, refls, params, settings, title=f"stillwave: {Path(scene.root).resolve().name}",
+                             photo_uris=uris)

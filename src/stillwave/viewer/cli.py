@@ -39,13 +39,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fresnel", choices=("dielectric", "schlick"), default=d.fresnel, help="Fresnel term")
     p.add_argument("--mode", choices=("precomputed", "full"), default=d.mode,
                    help="reflection: precomputed collisions (supplemental optimisation) or the full per-pixel march")
+    p.add_argument("--max-size", type=int, default=d.max_size,
+                   help=f"longest side of the images inlined in the page; larger scenes are downscaled (default {d.max_size})")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     settings = ViewerSettings(
         grid=args.grid, spectrum=args.spectrum, seed=args.seed, loop_seconds=args.loop_seconds,
-        march_steps=args.march_steps, fresnel=args.fresnel, mode=args.mode,
+        march_steps=args.march_steps, fresnel=args.fresnel, mode=args.mode, max_size=args.max_size,
     )
     settings.validate()
     html = build_viewer_from_scene(args.scene, settings)
