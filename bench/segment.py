@@ -46,6 +46,8 @@ def heldout_composites(n: int):
 
     pool = shared_photos(PHOTOS) + registry_photos()
     held = pool[::7]  # the training script's held-out sky/shore photos
+    if not held:
+        return
     skies = [load_small(p, 768) for p in held]
     for i in range(n):
         rng = np.random.default_rng([1000, i])  # train.py: seed + 1000 for the held-out split
@@ -163,15 +165,15 @@ def main() -> int:
     rec = json.loads(WATER_RECORD.read_text()) if WATER_RECORD.is_file() else {}
     res["weights"] = {"sha256": rec.get("sha256"), "steps": rec.get("steps"), "git_commit": rec.get("git_commit")}
     ours = score(build_water(), comps, photos)
-    res["iou_synthetic"] = float(np.mean(ours["synthetic"]))
-    res["iou_synthetic_min"] = float(np.min(ours["synthetic"]))
+    res["iou_synthetic"] = float(np.mean(ours["synthetic"])) if comps else None
+    res["iou_synthetic_min"] = float(np.min(ours["synthetic"])) if comps else None
     res["iou_photos"] = float(np.mean(list(ours["photos"].values()))) if ours["photos"] else None
     res["iou_photos_each"] = ours["photos"]
     res["photo_masks"] = "hand-drawn polygons, bench/segment_masks.json"
     res["n_synthetic"] = len(comps)
     if TFLITE.is_file() and not a.skip_baseline:
         base = score(build_water_from_tflite(TFLITE), comps, photos)
-        res["ade20k_iou_synthetic"] = float(np.mean(base["synthetic"]))
+        res["ade20k_iou_synthetic"] = float(np.mean(base["synthetic"])) if comps else None
         res["ade20k_iou_photos"] = float(np.mean(list(base["photos"].values()))) if base["photos"] else None
         res["ade20k_iou_photos_each"] = base["photos"]
         agree = importer_agreement()

@@ -200,6 +200,17 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
 
 
 # --- stage 4: export -------------------------------------------------------------------------
+def _git_commit() -> tuple[str, bool]:
+    """HEAD and whether the segmentation code differs from it."""
+    try:
+        commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+        dirty = bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "src/stillwave/segment"],
+                                    capture_output=True, text=True).stdout.strip())
+    except Exception:
+        commit, dirty = "unknown", True
+    return commit, dirty
+
+
 def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
     import torch
 
@@ -210,12 +221,7 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
     net = WaterNet()
     net.load_state_dict(st["net"])
     sha = save_water_weights(net, out)
-    try:
-        commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "src/stillwave/segment"],
-                                    capture_output=True, text=True).stdout.strip())
-    except Exception:
-        commit, dirty = "unknown", True
+    commit, dirty = info.pop("commit", None) or _git_commit()
     rec = {
         "file": out.name,
         "sha256": sha,
@@ -258,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     from .data import registry_photos, shared_photos
 
     a.cache.mkdir(parents=True, exist_ok=True)
+    start_commit = _git_commit()  # the code this run starts from is what trained the weights
     shared = shared_photos(a.photos)
     reg = registry_photos()
     # Sky/shore sources: held-out composites use photos no training composite uses.
@@ -277,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.stage in ("all", "export", "train"):
         export(a.cache, a.out, argv, {"real_photos": len(train_src), "heldout_sky_photos": [p.name for p in held_src], "synthetic": a.synthetic, "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
-                                      "threads": 1})
+                                      "threads": 1, "commit": start_commit})
     return 0
 
 
