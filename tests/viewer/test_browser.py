@@ -7,6 +7,9 @@ Tolerances (8-bit sRGB levels, over the water pixels of a 192x108 frame, grid 12
   max 1 level;
 - precomputed collisions: mean <= 1.0 and at most 3% beyond 8 levels (the supplemental's
   approximation: 16 directions per 4x4 block); measured: mean 0.41, 1.0% beyond 8 levels;
+- the projected grid (2-pixel cells) instead of the per-pixel intersection: mean <= 2.0 and at
+  most 5% beyond 8 levels (the mesh interpolates the displaced surface between vertices);
+  measured: mean 1.07, 2.2% beyond 8 levels;
 - outside the mask the photo is untouched: exactly equal.
 """
 
@@ -28,6 +31,7 @@ pytestmark = pytest.mark.browser
 W, H, GRID, T = 192, 108, 128, 1.3
 FULL_TOL = (0.25, 0.005)
 PRECOMPUTED_TOL = (1.0, 0.03)
+GRID_TOL = (2.0, 0.05)
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +108,15 @@ def test_matches_the_offline_renderer(scene, page_path, open_page, mode, tol):
     print(f"{mode}: mean |diff| {mean:.3f} levels, {100 * frac:.2f}% of water pixels > 8 levels")
     assert mean <= tol[0] and frac <= tol[1]
     assert land == 0
+
+
+def test_projected_grid_matches_the_offline_renderer(scene, page_path, open_page):
+    vp = open_page(page_path, "w=192&paused=1&mode=full&geometry=grid")
+    got = vp.frame(T)
+    mean, frac, land = _stats(got, _offline(scene, TEST_PARAMS, T), scene[1] >= 128)
+    print(f"projected grid: mean |diff| {mean:.3f} levels, {100 * frac:.2f}% of water pixels > 8 levels")
+    assert mean <= GRID_TOL[0] and frac <= GRID_TOL[1] and land == 0
+    assert vp.errors == []
 
 
 def test_zoomed_and_phillips_match_the_offline_renderer(scene, tmp_path, open_page):

@@ -47,6 +47,7 @@
     playing: QS.get("paused") !== "1",
     speed: 1.0,
     mode: QS.get("mode") || SETTINGS.mode,
+    geometry: QS.get("geometry") || "pixel",   // "pixel": per-pixel intersection; "grid": projected grid
     window: [0, 0, 1, 1],
     balls: [],
     // the ball controls' initial values live once, in the page's markup
@@ -79,7 +80,7 @@
   canvas.width = OUT_W;
   canvas.height = OUT_H;
   canvas.style.width = OUT_W / (window.devicePixelRatio || 1) + "px";
-  const gl = canvas.getContext("webgl2", { antialias: false, alpha: false, depth: false, stencil: false,
+  const gl = canvas.getContext("webgl2", { antialias: false, alpha: false, depth: true, stencil: false,
     preserveDrawingBuffer: true, premultipliedAlpha: false, powerPreference: "high-performance" });
   if (!gl) { fail("This page needs WebGL2, which this browser does not provide."); return; }
   const maxTex = gl.getParameter(gl.MAX_TEXTURE_SIZE);
@@ -95,7 +96,7 @@
   let P;  // programs
   try {
     P = {};
-    for (const name of ["phase", "fft", "fields", "downsample", "precompute"]) P[name] = SWGL.program(gl, name);
+    for (const name of ["phase", "fft", "fields", "downsample", "precompute", "photoOnly"]) P[name] = SWGL.program(gl, name);
   } catch (e) { fail(String(e.message || e)); throw e; }
   const vao = gl.createVertexArray();
   gl.bindVertexArray(vao);
@@ -104,10 +105,35 @@
   const MODES = { full: 0, precomputed: 1, nowalls: 2 };
   const waterPrograms = {};
   function waterProgram() {
-    const defs = { MODE: MODES[state.mode] ?? 1, BALLS: state.balls.length ? 1 : 0, DEBUG: state.debug | 0 };
-    const key = `${defs.MODE}:${defs.BALLS}:${defs.DEBUG}`;
-    if (!waterPrograms[key]) waterPrograms[key] = SWGL.program(gl, "water", defs);
+    const grid = state.geometry === "grid" ? 1 : 0;
+    const defs = { MODE: MODES[state.mode] ?? 1, BALLS: state.balls.length ? 1 : 0, DEBUG: state.debug | 0, GEOMETRY: grid };
+    const key = `${defs.MODE}:${defs.BALLS}:${defs.DEBUG}:${grid}`;
+    if (!waterPrograms[key]) {
+      waterPrograms[key] = grid ? SWGL.program(gl, "waterGrid", defs, "gridVertex") : SWGL.program(gl, "water", defs);
+    }
     return waterPrograms[key];
+  }
+  // the projected grid's mesh: one vertex per GRID_SPACING output pixels (vertices come from gl_VertexID)
+  const GRID_SPACING = Math.max(1, Number(QS.get("grid_px") || 2));
+  const GRID_MARGIN = 0.15;  // of the frame, on each side
+  const GRID_MARGIN_PX = [Math.ceil(GRID_MARGIN * OUT_W), Math.ceil(GRID_MARGIN * OUT_H)];
+  const GRID_CELLS = [Math.ceil((OUT_W + 2 * GRID_MARGIN_PX[0]) / GRID_SPACING),
+                      Math.ceil((OUT_H + 2 * GRID_MARGIN_PX[1]) / GRID_SPACING)];
+  let gridIndexCount = 0;
+  const gridIndices = gl.createBuffer();
+  function buildGridMesh() {
+    const cols = GRID_CELLS[0] + 1, n = GRID_CELLS[0] * GRID_CELLS[1] * 6;
+    const idx = new Uint32Array(n);
+    let k = 0;
+    for (let y = 0; y < GRID_CELLS[1]; y++) {
+      for (let x = 0; x < GRID_CELLS[0]; x++) {
+        const a = y * cols + x, b = a + 1, c = a + cols, d = c + 1;
+        idx[k++] = a; idx[k++] = c; idx[k++] = b; idx[k++] = b; idx[k++] = c; idx[k++] = d;
+      }
+    }
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gridIndices);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, idx, gl.STATIC_DRAW);
+    gridIndexCount = n;
   }
   function U(prog, name) { const l = prog.loc[name]; return l === undefined ? null : l; }
   function draw(fb, w, h) {
@@ -271,10 +297,19 @@
   let photoTex = [], reflTex = [];
   function framePass() {
     const p = state.params;
+    const i0 = Math.min(Math.floor(state.tl), photoTex.length - 1), i1 = Math.min(i0 + 1, photoTex.length - 1);
+    if (state.geometry === "grid") {
+      // the projected grid: first the photo where the grid does not reach
+      const bg = P.photoOnly;
+      gl.useProgram(bg.p);
+      cameraUniforms(bg);
+      SWGL.bindTextures(gl, bg, { uPhoto0: photoTex[i0], uPhoto1: photoTex[i1] });
+      gl.uniform1f(U(bg, "uBlend"), state.tl - i0);
+      draw(null, OUT_W, OUT_H);
+    }
     const pr = waterProgram();
     gl.useProgram(pr.p);
     cameraUniforms(pr);
-    const i0 = Math.min(Math.floor(state.tl), photoTex.length - 1), i1 = Math.min(i0 + 1, photoTex.length - 1);
     SWGL.bindTextures(gl, pr, { uSurfA: surfA, uSurfB: surfB, uMask: maskTex, uBoundary: boundaryTex, uHits: hitsTex,
       uPhoto0: photoTex[i0], uPhoto1: photoTex[i1], uRefl0: reflTex[i0], uRefl1: reflTex[i1] });
     gl.uniform1f(U(pr, "uBlend"), state.tl - i0);
@@ -304,7 +339,20 @@
       gl.uniform4fv(U(pr, "uBalls"), b);
       gl.uniform3fv(U(pr, "uBallColor"), c);
     }
-    draw(null, OUT_W, OUT_H);
+    if (state.geometry !== "grid") {
+      draw(null, OUT_W, OUT_H);
+      return;
+    }
+    gl.uniform2f(U(pr, "uGridCells"), GRID_CELLS[0], GRID_CELLS[1]);
+    gl.uniform1f(U(pr, "uGridSpacing"), GRID_SPACING);
+    gl.uniform2f(U(pr, "uGridMargin"), GRID_MARGIN_PX[0], GRID_MARGIN_PX[1]);
+    if (!gridIndexCount) buildGridMesh();
+    gl.enable(gl.DEPTH_TEST);
+    gl.depthFunc(gl.LESS);
+    gl.clear(gl.DEPTH_BUFFER_BIT);
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gridIndices);
+    gl.drawElements(gl.TRIANGLES, gridIndexCount, gl.UNSIGNED_INT, 0);
+    gl.disable(gl.DEPTH_TEST);
   }
 
   const timings = { spectrum: 0, ocean: 0, precompute: 0, frame: 0 };
@@ -462,6 +510,8 @@
       download("stillwave-params.json", URL.createObjectURL(new Blob([exportJSON() + "\n"], { type: "application/json" })));
     });
     $("screenshot").addEventListener("click", () => download("stillwave-frame.png", screenshotDataURL()));
+    $("geometry").value = state.geometry;
+    $("geometry").addEventListener("change", (e) => { state.geometry = e.target.value; dirty.frame = true; });
     $("mode").value = state.mode;
     $("mode").addEventListener("change", (e) => { state.mode = e.target.value; dirty.precompute = dirty.frame = true; });
     $("view-reset").addEventListener("click", () => setWindow([0, 0, 1, 1]));
@@ -586,6 +636,7 @@
     pause: () => { state.playing = false; updatePlay(); },
     play: () => { state.playing = true; updatePlay(); },
     setMode: (m) => { state.mode = m; dirty.precompute = dirty.frame = true; },
+    setGeometry: (g) => { state.geometry = g; dirty.frame = true; },
     setWindow, addBall, clearBalls: () => { state.balls = []; dirty.frame = true; }, setTimelapse,
     renderAt: (t) => { state.time = t; renderFrame(true); return { ...timings }; },
     readPixels, timeFrames, timings,

@@ -37,6 +37,7 @@ GLSL_FILES = (
     "reflection.glsl.js",
     "shading.glsl.js",
     "balls.glsl.js",
+    "grid.glsl.js",
     "water.glsl.js",
 )
 

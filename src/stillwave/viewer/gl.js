@@ -11,9 +11,10 @@ const SWGL = (() => {
     }
     return s;
   }
-  function program(gl, name, defines = {}) {
+  function program(gl, name, defines = {}, vertexName = null) {
     const p = gl.createProgram();
-    gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, SW_GLSL.fullscreenVS, name + " (vertex)"));
+    const vs = vertexName ? SW_GLSL.source(vertexName, defines) : SW_GLSL.fullscreenVS;
+    gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, vs, (vertexName || name) + " (vertex)"));
     gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, SW_GLSL.source(name, defines), name));
     gl.linkProgram(p);
     if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(`program ${name}: ${gl.getProgramInfoLog(p)}`);

@@ -10,6 +10,7 @@ uniform float uGrid;       // texels per side at level 0
 uniform float uTopLevel;   // levels - 1
 uniform float uLambda;     // choppiness
 uniform float uLodBias;
+uniform float uPix;        // angular size of one output pixel (tangent units)
 
 // (Dx, eta, Dz, sx, sz) at plane point xz
 void sampleSurface(vec2 xz, float lod, out vec4 a, out float b) {

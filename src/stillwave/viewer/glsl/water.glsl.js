@@ -9,7 +9,6 @@ uniform sampler2D uPhoto1;
 uniform sampler2D uRefl0;
 uniform sampler2D uRefl1;
 uniform float uBlend;      // time-lapse: weight of set 1's textures
-uniform float uPix;        // angular size of one output pixel (tangent units)
 out vec4 outColor;
 
 vec3 photoAt(vec2 uv) { return mix(texture(uPhoto0, uv).rgb, texture(uPhoto1, uv).rgb, uBlend); }
@@ -17,7 +16,7 @@ vec3 reflAt(vec2 uv) { return mix(texture(uRefl0, uv).rgb, texture(uRefl1, uv).r
 
 // compile-time variants (a uniform branch still costs its dead side on some GPUs and on
 // SwiftShader): MODE 0 full march, 1 precomputed collisions, 2 no walls (benchmark floor);
-// BALLS 0/1; DEBUG 0 the frame, 1 T, 2 F, 3/4 texture u/v, 5/6/7 r (16-bit encodings, tests)
+// BALLS 0/1; GEOMETRY 0 per-pixel intersection, 1 projected grid; DEBUG 0 the frame, 1 T, 2 F, 3/4 texture u/v, 5/6/7 r (16-bit encodings, tests)
 #ifndef MODE
 #define MODE 1
 #endif
@@ -26,6 +25,9 @@ vec3 reflAt(vec2 uv) { return mix(texture(uRefl0, uv).rgb, texture(uRefl1, uv).r
 #endif
 #ifndef DEBUG
 #define DEBUG 0
+#endif
+#ifndef GEOMETRY
+#define GEOMETRY 0
 #endif
 void main() {
   ivec2 pix = ivec2(int(gl_FragCoord.x), int(uOutSize.y) - 1 - int(gl_FragCoord.y));
@@ -49,9 +51,18 @@ void main() {
 #endif
   float fade = (-d.y - 1e-4) / HORIZON_FADE;
   if (fade < 1.0) alpha *= fade;
-  float lod = footprintLod(t0, uPix, d.y);
   vec3 p; vec2 slope;
+#if GEOMETRY == 1
+  // the projected grid: the rasterised displaced surface point, slopes at its plane point
+  p = vWorld;
+  vec4 sa; float sb;
+  sampleSurface(vPlane, vLod, sa, sb);
+  slope = vec2(sa.w, sb);
+  d = normalize(p - vec3(0.0, uCamH, 0.0));
+#else
+  float lod = footprintLod(t0, uPix, d.y);
   intersectSurface(d, t0, lod, p, slope);
+#endif
 #if BALLS
   if (tb > 0.0 && tb < length(p - eye)) {
     outColor = vec4(ballShade(bi, bc, eye + tb * d), 1.0);
@@ -114,6 +125,10 @@ SW_GLSL.programs = {
   precompute: ["header", "constants", "camera", "walls", "precomputeCommon", "precompute"],
   water: ["header", "constants", "camera", "surface", "walls", "precomputeCommon", "reflectPrecomputed",
           "shading", "balls", "water"],
+  waterGrid: ["header", "constants", "camera", "surface", "walls", "precomputeCommon", "reflectPrecomputed",
+              "shading", "balls", "gridVaryings", "water"],
+  gridVertex: ["header", "constants", "camera", "surface", "precomputeCommon", "gridVS"],
+  photoOnly: ["header", "constants", "camera", "precomputeCommon", "photoOnly"],
 };
 SW_GLSL.source = function (name, defines = {}) {
   const defs = Object.entries(defines).map(([k, v]) => `#define ${k} ${v}\n`).join("");
