@@ -367,11 +367,12 @@
     oceanPass();
     if (sync) syncGPU();
     const t2 = performance.now();
-    if (dirty.precompute) {
-      if (state.mode !== "full") precomputePass();
+    // dirty.precompute: the collisions must be recomputed before the next precomputed frame
+    if (dirty.precompute && state.mode === "precomputed") {
+      precomputePass();
       if (sync) syncGPU();
       timings.precompute = performance.now() - t2;
-      dirty.precompute = state.mode === "full";  // full mode: compute when switching back
+      dirty.precompute = false;
     }
     const t3 = performance.now();
     framePass();
@@ -572,7 +573,7 @@
       dirty.frame = true;
     }
     last = now;
-    if (dirty.frame || dirty.spectrum || dirty.precompute) renderFrame();
+    if (dirty.frame || dirty.spectrum) renderFrame();
     if (state.frames % 15 === 0) {
       document.getElementById("clock").textContent = `t = ${state.time.toFixed(2)} s / ${SETTINGS.loop_seconds} s`;
     }
@@ -598,9 +599,11 @@
     for (let i = 0; i < bytes.length; i += 8192) s += String.fromCharCode.apply(null, bytes.subarray(i, i + 8192));
     return btoa(s);
   }
-  function timeFrames(n, mode) {
-    if (mode) { state.mode = mode; dirty.precompute = true; }
-    renderFrame(true);
+  // n synchronised frames; returns the mean times. Changing the mode re-runs the precompute in
+  // an untimed warm-up frame (also run when warm is true).
+  function timeFrames(n, mode, warm = true) {
+    if (mode && mode !== state.mode) { state.mode = mode; dirty.precompute = true; warm = true; }
+    if (warm || (dirty.precompute && state.mode === "precomputed") || dirty.spectrum) renderFrame(true);
     const t0 = performance.now();
     const acc = { ocean: 0, frame: 0 };
     for (let i = 0; i < n; i++) {
@@ -640,6 +643,8 @@
     setWindow, addBall, clearBalls: () => { state.balls = []; dirty.frame = true; }, setTimelapse,
     renderAt: (t) => { state.time = t; renderFrame(true); return { ...timings }; },
     readPixels, timeFrames, timings,
+    // the one-off cost of a view change: the collision precompute, synchronised (ms)
+    measurePrecompute: () => { dirty.precompute = true; renderFrame(true); return timings.precompute; },
     maskAndBoundary: () => ({ mask: b64(MASK_BYTES), boundary: b64(new Uint8Array(BOUNDARY.buffer)) }),
   };
 })();
