@@ -80,3 +80,21 @@ def test_weights_round_trip(tmp_path):
     with torch.inference_mode():
         torch.testing.assert_close(back(x), net(x))
     assert isinstance(back, WaterNet) and isinstance(back.deeplab, DeepLabV3MobileNetV2)
+
+
+def test_shipped_weights_are_recorded():
+    import hashlib
+    import json
+
+    from stillwave.segment.build import WATER_RECORD, WATER_WEIGHTS, WEIGHTS_DIR
+
+    if not WATER_WEIGHTS.is_file():
+        pytest.skip("no shipped segmentation weights in this checkout")
+    rec = json.loads(WATER_RECORD.read_text())
+    data = WATER_WEIGHTS.read_bytes()
+    assert hashlib.sha256(data).hexdigest() == rec["sha256"]
+    assert len(data) == rec["bytes"] <= 10 * 1024 * 1024
+    assert rec["command"].startswith("python -m stillwave.segment.train") and len(rec["git_commit"]) == 40
+    notice = (WEIGHTS_DIR / "segment_NOTICE").read_text()
+    assert "Apache License" in notice and "mlcommons/mobile_models" in notice
+    assert (WEIGHTS_DIR / "segment_LICENSE-Apache-2.0.txt").is_file()

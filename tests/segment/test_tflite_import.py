@@ -60,12 +60,15 @@ def test_class_map_agrees_with_tflite_runtime(tflite_path, photo_paths):
 
     from stillwave.io import load_photo
     from stillwave.segment.build import build_ade20k
+    from stillwave.segment.tflite_import import simulate_activation_quantization
 
     net = build_ade20k(tflite_path)
+    _, facts = state_dict_from_tflite(tflite_path)
+    s, z = facts["act_quant"]["classifier"]
     it = litert.Interpreter(model_path=str(tflite_path), num_threads=1)
     it.allocate_tensors()
     ii, oi = it.get_input_details()[0]["index"], it.get_output_details()[0]["index"]
-    agree = []
+    agree, agree_q = [], []
     for p in photo_paths:
         im = np.asarray(Image.fromarray(load_photo(p)).resize((512, 512), Image.BILINEAR))
         it.set_tensor(ii, im[None])
@@ -75,6 +78,18 @@ def test_class_map_agrees_with_tflite_runtime(tflite_path, photo_paths):
         with torch.inference_mode():
             ours = net.upsample(net(x), (512, 512))[0].argmax(0).numpy()
         agree.append(float((ours == ref).mean()))
+        # The same weights with every activation rounded to the graph's uint8 grid.
+        hooks = simulate_activation_quantization(net, facts)
+        try:
+            with torch.inference_mode():
+                lg = net.upsample(net(x), (512, 512))
+                lg = (torch.clamp(torch.round(lg / s) + z, 0, 255) - z) * s
+        finally:
+            for h in hooks:
+                h.remove()
+        agree_q.append(float((lg[0].argmax(0).numpy() == ref).mean()))
     # All photos have 512x512 pixels, so the mean is the share of all pixels.
     assert np.mean(agree) >= 0.95, f"agreement {np.mean(agree):.4f} per photo {np.round(agree, 4)}"
     assert min(agree) >= 0.90, f"worst photo agrees on {min(agree):.4f}"
+    # Measured: float 97.8% mean (92.6% worst, plasma-DarkestHour); quantisation-simulating 98.7% (97.8% worst).
+    assert min(agree_q) >= 0.95, f"quantisation-simulating agreement per photo {np.round(agree_q, 4)}"

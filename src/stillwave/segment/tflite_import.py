@@ -17,7 +17,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["TFLiteModel", "QTensor", "Op", "read_tflite", "state_dict_from_tflite", "ADE20K_SHA256"]
+__all__ = ["TFLiteModel", "QTensor", "Op", "read_tflite", "state_dict_from_tflite", "simulate_activation_quantization",
+           "ADE20K_SHA256"]
 
 #: sha256 of deeplabv3_mnv2_ade20k_uint8.tflite (shared/models/SOURCE.md).
 ADE20K_SHA256 = "2d58c681d81b5e181816b81cc815b82edf3daad905b4d7d35afade80aee93b5f"
@@ -256,3 +257,57 @@ def state_dict_from_tflite(path: str | Path, *, check_sha256: bool = True) -> tu
     inp = m.tensors[m.inputs[0]]
     facts["input_quant"] = (float(inp.scale[0]), int(inp.zero_point[0]))
     return sd, facts
+
+
+def simulate_activation_quantization(net, facts: dict):
+    """Make a DeepLabV3MobileNetV2 round every activation to the TFLite graph's uint8 grid
+    (scale, zero point of each layer output, residual sum, pooled and resized tensor), with
+    forward hooks. The float network then reproduces the quantised runtime much more
+    closely; used only to check the importer. -> a list of hook handles (``.remove()``)."""
+    import torch
+
+    def fq(s: float, z: int):
+        def f(t):
+            return (torch.clamp(torch.round(t / s) + z, 0, 255) - z) * s
+        return f
+
+    handles = []
+    mods = dict(net.named_modules())
+    for name, (s, z) in facts["act_quant"].items():
+        q = fq(s, z)
+        handles.append(mods[name].register_forward_hook(lambda m, i, o, q=q: q(o)))
+    for tname, (s, z) in facts["add_quant"].items():
+        # "MobilenetV2/expanded_conv_<i>/add"
+        i = int(tname.split("expanded_conv_")[1].split("/")[0])
+        q = fq(s, z)
+        blk = mods[f"backbone.blocks.{i}"]
+
+        def hook(m, inp, out, q=q):
+            if isinstance(out, tuple):
+                return (q(out[0]), out[1])
+            return q(out)
+
+        handles.append(blk.register_forward_hook(hook))
+    # Bilinear resizes keep their input's grid in TFLite: round their outputs again.
+    proj_q = fq(*facts["act_quant"]["aspp.project"])
+    orig_dec = net.decoder.forward
+
+    def dec_forward(x, low, _orig=orig_dec):
+        from .net import tf_resize_bilinear
+
+        up = proj_q(tf_resize_bilinear(x, low.shape[-2:]))
+        y = torch.cat([up, net.decoder.feature_proj(low)], dim=1)
+        d = net.decoder
+        return d.pw1(d.dw1(d.pw0(d.dw0(y))))
+
+    net.decoder.forward = dec_forward
+    handles.append(_Restore(net.decoder, "forward", orig_dec))
+    return handles
+
+
+class _Restore:
+    def __init__(self, obj, attr, value):
+        self.obj, self.attr, self.value = obj, attr, value
+
+    def remove(self):
+        setattr(self.obj, self.attr, self.value)

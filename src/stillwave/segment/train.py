@@ -109,8 +109,8 @@ class Sampler:
         lb = cv2.resize(lab[y : y + int(s), x : x + int(s)], (c, c), interpolation=cv2.INTER_NEAREST)
         if self.rng.random() < 0.5:
             im, lb = im[:, ::-1], lb[:, ::-1]
-        im = im.astype(np.float32) * self.rng.uniform(0.8, 1.2, 3) + self.rng.uniform(-15, 15)
-        return np.clip(im, 0, 255), lb
+        im = im.astype(np.float32) * self.rng.uniform(0.8, 1.2, 3).astype(np.float32) + np.float32(self.rng.uniform(-15, 15))
+        return np.clip(im, 0, 255).astype(np.float32), lb
 
     def batch(self, n: int):
         import torch
