@@ -56,3 +56,19 @@ def test_solved_energy_beats_wrong_colours(synth, backbone):
     frames, solved = e.render_solved([wrong])
     assert e.score(frames).energy[0] < e([wrong]).energy[0]
     assert solved[0].windspeed == wrong.windspeed
+
+
+def test_bounded_lstsq_matches_scipy():
+    from scipy.optimize import lsq_linear
+
+    from stillwave.fit.colors import _bounded_lstsq
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        a = rng.normal(size=(30, 4))
+        b = rng.normal(size=30) * 3
+        lo, hi = np.array([0, -1, -1, -1.0]), np.array([2, 1, 1, 1.0])
+        ref = lsq_linear(a, b, bounds=(lo, hi), method="bvls")
+        x = _bounded_lstsq(a, b, lo, hi)
+        assert np.all(x >= lo) and np.all(x <= hi)
+        assert np.sum((a @ x - b) ** 2) <= 2 * ref.cost + 1e-9

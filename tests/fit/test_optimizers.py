@@ -51,3 +51,32 @@ def test_time_budget():
 def test_unknown():
     with pytest.raises(ValueError, match="cmaes"):
         make_optimizer("nope")
+
+
+def test_cmaes_multistart_runs_each_start_then_the_best():
+    # two basins: a shallow one near 0.2 and the deeper one near 0.8
+    def two_wells(u):
+        return float(min(np.sum((u - 0.2) ** 2) + 0.1, np.sum((u - 0.8) ** 2)))
+
+    starts = np.array([[0.2, 0.2, 0.2], [0.8, 0.8, 0.8]])
+    ev = Evaluator(FunctionProblem(two_wells, 3), max_evals=800)
+    make_optimizer("cmaes", starts=starts).run(ev, np.random.default_rng(0))
+    tags = [h.extra["run"] for h in ev.history]
+    assert "start0" in tags and "start1" in tags
+    assert ev.best_f < 1e-3 and np.allclose(ev.best_x, 0.8, atol=0.05)
+
+
+def test_search_problem_has_the_ridge_coordinate():
+    from stillwave.fit.search import RIDGE_LOG10, GeometryProblem
+    from stillwave.params import GEOMETRY_NAMES, Params
+
+    class _E:  # no rendering needed for the encoding
+        pass
+
+    p = GeometryProblem(_E(), Params(), "solve")
+    assert p.dim == len(GEOMETRY_NAMES) + 1
+    u = p.to_unit(Params(), ridge=0.1)
+    assert p.ridge(u) == pytest.approx(0.1)
+    assert p.ridge(np.r_[u[:-1], 0.0]) == pytest.approx(10 ** RIDGE_LOG10[0])
+    np.testing.assert_allclose(p.to_params(u).to_unit(), Params().to_unit(), atol=1e-12)
+    assert GeometryProblem(_E(), Params(), "search").dim == 22

@@ -11,7 +11,6 @@ least squares (o for fixed s, then s for fixed o) converges in a few sweeps, per
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from ..params import SPEC_BY_NAME, Params
 
@@ -32,22 +31,57 @@ class ColorStats:
 def _block_mean(x: np.ndarray, w: np.ndarray, blocks: int) -> tuple[np.ndarray, np.ndarray]:
     """x (h, w, k), w (h, w) -> (blocks^2, k) weighted means and (blocks^2,) weight sums."""
     h, wd = w.shape
-    ys = np.linspace(0, h, blocks + 1).astype(int)
-    xs = np.linspace(0, wd, blocks + 1).astype(int)
-    sw = np.add.reduceat(np.add.reduceat(w, ys[:-1], 0), xs[:-1], 1).reshape(-1)
-    sx = np.add.reduceat(np.add.reduceat(x * w[..., None], ys[:-1], 0), xs[:-1], 1).reshape(-1, x.shape[-1])
+    if h % blocks == 0 and wd % blocks == 0:
+        bh, bw = h // blocks, wd // blocks
+        sw = w.reshape(blocks, bh, blocks, bw).sum((1, 3)).reshape(-1)
+        sx = (x * w[..., None]).reshape(blocks, bh, blocks, bw, -1).sum((1, 3)).reshape(-1, x.shape[-1])
+    else:
+        ys = np.linspace(0, h, blocks + 1).astype(int)[:-1]
+        xs = np.linspace(0, wd, blocks + 1).astype(int)[:-1]
+        sw = np.add.reduceat(np.add.reduceat(w, ys, 0), xs, 1).reshape(-1)
+        sx = np.add.reduceat(np.add.reduceat(x * w[..., None], ys, 0), xs, 1).reshape(-1, x.shape[-1])
     return sx / np.maximum(sw, 1e-9)[:, None], sw
+
+
+def _bounded_lstsq(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """min |a x - b| with lo <= x <= hi for a few unknowns: active set, variables clamped one at a time."""
+    n = a.shape[1]
+    free = np.ones(n, bool)
+    x = np.zeros(n)
+    for _ in range(2 * n + 1):
+        fixed_part = a[:, ~free] @ x[~free]
+        x_free = np.linalg.lstsq(a[:, free], b - fixed_part, rcond=None)[0] if free.any() else np.zeros(0)
+        xf = x.copy()
+        xf[free] = x_free
+        viol = free & ((xf < lo - 1e-12) | (xf > hi + 1e-12))
+        if not viol.any():
+            x = xf
+            # release clamped variables whose gradient points back inside
+            g = a.T @ (a @ x - b)
+            back = ~free & (((x <= lo) & (g < 0)) | ((x >= hi) & (g > 0)))
+            if not back.any():
+                return x
+            free |= back
+            continue
+        # clamp the worst violator
+        over = np.where(viol, np.maximum(lo - xf, xf - hi), -np.inf)
+        j = int(np.argmax(over))
+        x = np.where(free, np.clip(xf, lo, hi), x)
+        x[j] = np.clip(xf[j], lo[j], hi[j])
+        free[j] = False
+    return np.clip(x, lo, hi)
 
 
 def color_stats(comp, target: np.ndarray | None = None, *, blocks: int = 8) -> ColorStats:
     """From :class:`stillwave.render.Components`; ``target`` (h, w, 3) float in [0, 1], default comp.photo."""
-    a = comp.alpha.astype(np.float64)
-    f = comp.fresnel.astype(np.float64)[..., None]
-    t = comp.tex.astype(np.float64)
-    y = comp.sh_basis.astype(np.float64)
-    p = (comp.photo if target is None else target).astype(np.float64)
+    a = comp.alpha
+    f = comp.fresnel[..., None]
+    t = comp.tex
+    y = comp.sh_basis
+    p = comp.photo if target is None else target
     stacked = np.concatenate([t * f, t * (1 - f), y * f, y * (1 - f), p], axis=-1)
     m, w = _block_mean(stacked, a, blocks)
+    m, w = m.astype(np.float64), w.astype(np.float64)
     return ColorStats(m[:, 0:3], m[:, 3:6], m[:, 6:10], m[:, 10:14], m[:, 14:17], w)
 
 
@@ -57,7 +91,7 @@ def _bounds():
     return oc, sh
 
 
-def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: float = 1e-3) -> Params:
+def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: float = 1e-2) -> Params:
     """``base`` with its water colour and SH replaced by the least-squares solution for ``stats``.
 
     Y00, Y1(z) and Y1(y) vary alike over a view of water (the reflected rays all point a little
@@ -83,7 +117,7 @@ def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: flo
             mu = np.sqrt(ridge * float(np.mean(np.sum(a * a, 0))))
             a = np.vstack([a, mu * np.eye(4)])
             b = np.concatenate([b, mu * sh0[:, c]])
-            sh[:, c] = lsq_linear(a, b, bounds=(lo, hi), method="bvls").x
+            sh[:, c] = _bounded_lstsq(a, b, lo, hi)
             # o for fixed s:   m = [0.8 tf + 0.2 fy.s] + o [0.8 t1f + 0.2 f1y.s]
             r0 = 0.8 * tf[:, c] + 0.2 * fy @ sh[:, c]
             r1 = 0.8 * t1f[:, c] + 0.2 * f1y @ sh[:, c]

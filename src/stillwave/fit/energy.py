@@ -31,6 +31,8 @@ LAMBDA = 1.0
 #: Wave seed and time of every energy evaluation within a fit (fixed: deterministic energies).
 SEARCH_SEED = 0
 SEARCH_TIME = 0.0
+#: Default weight of the colour solve's pull towards the given SH (see colors.solve_colors).
+DEFAULT_RIDGE = 0.1
 
 
 @dataclass(frozen=True)
@@ -116,16 +118,22 @@ class Energy:
         s = self.variant.size
         return render_batch(self.images, list(params), self.time, size=(s, s), window=self.window, settings=self.settings)
 
-    def render_solved(self, params: Sequence[Params]) -> tuple[np.ndarray, list[Params]]:
-        """Frames with each set's colours solved by least squares, and the solved sets."""
+    def render_solved(self, params: Sequence[Params], ridges: Sequence[float] | None = None) -> tuple[np.ndarray, list[Params]]:
+        """Frames with each set's colours solved by least squares, and the solved sets.
+
+        ``ridges``: per set, the weight pulling the ill-conditioned SH part of the solve towards the
+        set's own colours (default :data:`DEFAULT_RIDGE`); the search treats it as one more number.
+        """
         from ..render import render_components
 
         s = self.variant.size
         frames = np.empty((len(params), s, s, 3), dtype=np.uint8)
         out = []
+        target = self.target.astype(np.float32) / 255.0
+        ridges = [DEFAULT_RIDGE] * len(params) if ridges is None else list(ridges)
         for i, p in enumerate(params):
             comp = render_components(self.images, p, self.time, size=(s, s), window=self.window, settings=self.settings)
-            q = solve_colors(color_stats(comp, self.target.astype(np.float32) / 255.0), p)
+            q = solve_colors(color_stats(comp, target), p, ridge=float(ridges[i]))
             frames[i] = np.clip(np.rint(comp.shade(q) * 255.0), 0, 255).astype(np.uint8)
             out.append(q)
         return frames, out

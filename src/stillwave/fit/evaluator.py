@@ -100,6 +100,15 @@ class Evaluator:
             return True
         return self.max_seconds is not None and self.seconds >= self.max_seconds
 
+    def fraction_used(self) -> float:
+        """How much of the budget is spent, in [0, 1] (0 when there is no budget)."""
+        f = 0.0
+        if self.max_evals:
+            f = max(f, (self.evals - self._evals0) / self.max_evals)
+        if self.max_seconds:
+            f = max(f, self.seconds / self.max_seconds)
+        return min(f, 1.0)
+
     def check(self) -> None:
         if self.exhausted:
             raise BudgetExhausted
@@ -109,7 +118,10 @@ class Evaluator:
         return self.problem.render(np.clip(np.asarray(x, dtype=np.float64).reshape(-1, self.dim), 0.0, 1.0))
 
     def score(self, rendered: Any, x: np.ndarray) -> np.ndarray:
-        f = np.asarray(self.problem.score(rendered), dtype=np.float64).reshape(-1)
+        return self._record(x, self.problem.score(rendered))
+
+    def _record(self, x: np.ndarray, f: np.ndarray) -> np.ndarray:
+        f = np.asarray(f, dtype=np.float64).reshape(-1)
         x = np.clip(np.asarray(x, dtype=np.float64).reshape(-1, self.dim), 0.0, 1.0)
         f = np.where(np.isfinite(f), f, np.inf)
         self.evals += len(f)
@@ -124,7 +136,9 @@ class Evaluator:
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """(n, dim) -> (n,) energies. Raises BudgetExhausted before a batch if the budget is spent."""
         self.check()
-        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
+        x = np.clip(np.asarray(x, dtype=np.float64).reshape(-1, self.dim), 0.0, 1.0)
+        if hasattr(self.problem, "evaluate"):  # a problem that overlaps its own rendering and scoring
+            return self._record(x, self.problem.evaluate(x))
         return self.score(self.render(x), x)
 
     def end_iteration(self, **extra: Any) -> IterationLog:

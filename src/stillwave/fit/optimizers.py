@@ -27,46 +27,65 @@ __all__ = ["CMAES", "JADE", "RandomSearch", "OPTIMIZERS", "make_optimizer"]
 
 @dataclass
 class CMAES:
-    """IPOP-CMA-ES in the unit box. ``starts``: (m, d) initial means, tried in order."""
+    """IPOP-CMA-ES in the unit box, with multi-start.
+
+    ``starts`` (m, d): initial means. Each start first gets a short run (``share`` of the budget);
+    then the run with the best point continues; when it converges, IPOP restarts follow (population
+    doubled, random mean), so both sides of an ambiguity are explored before the budget is spent
+    on one of them.
+    """
 
     sigma0: float = 0.25
     popsize: int | None = None  #: first population; default 4 + 3 ln d
     ipop_factor: float = 2.0
     max_popsize: int = 256
     starts: np.ndarray | None = None
+    share: float = 0.15  #: budget fraction of each start's first run (with several starts)
     tolx: float = 1e-4
 
     name = "cmaes"
 
-    def run(self, ev: Evaluator, rng: np.random.Generator) -> np.ndarray:
+    def _new(self, mean, pop, rng, d):
         from cmaes import CMA
 
+        return CMA(mean=np.clip(mean, 0.02, 0.98).astype(np.float64), sigma=self.sigma0,
+                   bounds=np.tile([0.0, 1.0], (d, 1)), seed=int(rng.integers(2**31 - 1)), population_size=pop)
+
+    def _converged(self, opt) -> bool:
+        return opt.should_stop() or float(opt._sigma) * float(np.sqrt(np.max(np.diag(opt._C)))) < self.tolx
+
+    def _generation(self, ev, opt, tag) -> float:
+        xs = np.array([opt.ask() for _ in range(opt.population_size)])
+        fs = ev.evaluate(xs)
+        opt.tell(list(zip(xs, np.where(np.isfinite(fs), fs, 1e9))))
+        ev.end_iteration(algorithm="cmaes", run=tag, popsize=opt.population_size, sigma=round(float(opt._sigma), 5))
+        return float(np.min(fs))
+
+    def run(self, ev: Evaluator, rng: np.random.Generator) -> np.ndarray:
         d = ev.dim
-        pop = self.popsize or 4 + int(3 * math.log(d))
+        pop0 = self.popsize or 4 + int(3 * math.log(d))
         starts = [] if self.starts is None else list(np.atleast_2d(self.starts))
-        restart = 0
         try:
+            runs = []  # (best f, optimizer, tag)
+            if len(starts) > 1 and (ev.max_evals or ev.max_seconds):
+                for k, mean in enumerate(starts):
+                    opt, best = self._new(mean, pop0, rng, d), math.inf
+                    stop_at = ev.fraction_used() + self.share
+                    while ev.fraction_used() < stop_at and not self._converged(opt):
+                        best = min(best, self._generation(ev, opt, f"start{k}"))
+                    runs.append((best, k, opt))
+                # continue the most promising start
+                _, k, opt = min(runs, key=lambda r: (r[0], r[1]))
+                tag = f"start{k}"
+            else:
+                opt, tag = self._new(starts[0] if starts else rng.uniform(0.1, 0.9, d), pop0, rng, d), "start0"
+            pop, restart = pop0, 0
             while True:
-                mean = np.clip(starts[restart], 0.05, 0.95) if restart < len(starts) else rng.uniform(0.1, 0.9, d)
-                # more restarts at the first population while starting points remain (multi-start),
-                # then IPOP growth
-                opt = CMA(
-                    mean=mean.astype(np.float64),
-                    sigma=self.sigma0,
-                    bounds=np.tile([0.0, 1.0], (d, 1)),
-                    seed=int(rng.integers(2**31 - 1)),
-                    population_size=pop,
-                )
-                while True:
-                    xs = np.array([opt.ask() for _ in range(opt.population_size)])
-                    fs = ev.evaluate(xs)
-                    opt.tell(list(zip(xs, np.where(np.isfinite(fs), fs, 1e9))))
-                    ev.end_iteration(algorithm="cmaes", restart=restart, popsize=pop, sigma=float(opt._sigma))
-                    if opt.should_stop() or float(opt._sigma) * float(np.sqrt(np.max(np.diag(opt._C)))) < self.tolx:
-                        break
+                while not self._converged(opt):
+                    self._generation(ev, opt, tag)
                 restart += 1
-                if restart >= len(starts):
-                    pop = min(int(pop * self.ipop_factor), self.max_popsize)
+                pop = min(int(pop * self.ipop_factor), self.max_popsize)
+                opt, tag = self._new(rng.uniform(0.1, 0.9, d), pop, rng, d), f"ipop{restart}"
         except BudgetExhausted:
             pass
         return ev.best_x

@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..params import GEOMETRY_NAMES, PARAM_NAMES, Params
-from .energy import Energy
+from .energy import DEFAULT_RIDGE, Energy
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import OPTIMIZERS, make_optimizer
 
@@ -29,6 +29,8 @@ DEFAULT_OPTIMIZER = "cmaes"
 _GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
 #: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
 _AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
+#: Range of log10 of the colour solve's ridge weight, the search's extra coordinate.
+RIDGE_LOG10 = (-2.0, 0.5)
 
 
 @dataclass
@@ -44,6 +46,7 @@ class FitConfig:
     n_starts: int = 3
     rescore_top: int = 4  #: distinct best candidates rescored with the final energy
     optimizer_options: dict = field(default_factory=dict)
+    torch_threads: int | None = 1  #: DISTS threads during the fit (1: rendering overlaps it on the other core)
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -77,7 +80,8 @@ class GeometryProblem:
         self.energy = energy
         self.base = base
         self.colors = colors
-        self.dim = len(GEOMETRY_NAMES) if colors == "solve" else len(PARAM_NAMES)
+        # with solved colours, one more coordinate: log10 of the solve's ridge weight, in [-2, 0.5]
+        self.dim = len(GEOMETRY_NAMES) + 1 if colors == "solve" else len(PARAM_NAMES)
         self._base_u = base.to_unit()
         self.keep = keep
         self.best: list[tuple[float, np.ndarray, Params]] = []  # sorted (energy, x, params)
@@ -86,17 +90,24 @@ class GeometryProblem:
         if self.colors == "search":
             return Params.from_unit(x)
         u = self._base_u.copy()
-        u[_GEOM_IDX] = x
+        u[_GEOM_IDX] = x[: len(_GEOM_IDX)]
         return Params.from_unit(u)
 
-    def to_unit(self, p: Params) -> np.ndarray:
+    @staticmethod
+    def ridge(x: np.ndarray) -> float:
+        return float(10.0 ** (RIDGE_LOG10[0] + (RIDGE_LOG10[1] - RIDGE_LOG10[0]) * float(np.clip(x[-1], 0, 1))))
+
+    def to_unit(self, p: Params, ridge: float = DEFAULT_RIDGE) -> np.ndarray:
         u = p.to_unit()
-        return u[_GEOM_IDX] if self.colors == "solve" else u
+        if self.colors == "search":
+            return u
+        r = (math.log10(ridge) - RIDGE_LOG10[0]) / (RIDGE_LOG10[1] - RIDGE_LOG10[0])
+        return np.concatenate([u[_GEOM_IDX], [r]])
 
     def render(self, x: np.ndarray):
         ps = [self.to_params(xi) for xi in x]
         if self.colors == "solve":
-            frames, ps = self.energy.render_solved(ps)
+            frames, ps = self.energy.render_solved(ps, [self.ridge(xi) for xi in x])
         else:
             frames = self.energy.render(ps)
         return frames, ps, np.array(x)
@@ -110,6 +121,23 @@ class GeometryProblem:
                 self.best.sort(key=lambda t: t[0])
                 del self.best[self.keep :]
         return e
+
+    def evaluate(self, x: np.ndarray, chunk: int = 4) -> np.ndarray:
+        """score(render(x)), rendering chunk i + 1 in a worker thread while chunk i is scored."""
+        if len(x) <= chunk:
+            return self.score(self.render(x))
+        from concurrent.futures import ThreadPoolExecutor
+
+        parts = [x[i : i + chunk] for i in range(0, len(x), chunk)]
+        out = []
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="fit-render") as pool:
+            fut = pool.submit(self.render, parts[0])
+            for i in range(len(parts)):
+                rendered = fut.result()
+                if i + 1 < len(parts):
+                    fut = pool.submit(self.render, parts[i + 1])
+                out.append(self.score(rendered))
+        return np.concatenate(out)
 
     def distinct_best(self, n: int, min_dist: float = 0.05) -> list[tuple[float, np.ndarray, Params]]:
         out: list[tuple[float, np.ndarray, Params]] = []
@@ -169,6 +197,20 @@ def estimate_params(
         cheap, final = energies
     problem = GeometryProblem(cheap, start, config.colors)
     rng = np.random.default_rng(config.seed)
+    import torch
+
+    threads0 = torch.get_num_threads()
+    if config.torch_threads:
+        torch.set_num_threads(config.torch_threads)
+    try:
+        return _search(images, config, problem, rng, cheap, final, start, extra_starts, on_iteration, on_best,
+                       evals_offset, seconds_offset, t0)
+    finally:
+        torch.set_num_threads(threads0)
+
+
+def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_iteration, on_best,
+            evals_offset, seconds_offset, t0) -> FitResult:
 
     # time for the final decision: rescore the top candidates with the full energy
     reserve = 0.0

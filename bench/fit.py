@@ -1,0 +1,356 @@
+"""Benchmark of the parameter search (issue 3): energy variants, optimisers, the paper's cuckoo search.
+
+    python bench/fit.py [--stage all|variants|fit|cuckoo|report] [--budget 60] [--quick]
+
+Scenes: 6 synthetic ones rendered by our renderer from known parameters with a wave seed and time
+different from the search's (calm to rough water, low to high camera), and the real photos of
+../shared/photos that have hand-made masks in bench/segment_masks.json (reflection texture: the
+photo mirrored at the shoreline). Stages write bench/results/fit_<stage>.json so they can run
+separately; ``report`` (and ``all``) prints the summary as the last line, one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from _common import REPO, SHARED, machine  # noqa: E402
+
+from stillwave.params import GEOMETRY_NAMES, SPEC_BY_NAME, Params  # noqa: E402
+
+RESULTS = REPO / "bench" / "results"
+
+#: (name, truth, backdrop seed): calm to rough, low to high camera
+SYNTHETIC = [
+    ("syn-calm-low", dict(windspeed=2.5, winddir=30, choppiness=0.4, height=2.0, angle=86, fov=55, patch_size=400,
+                          oc_r=0.06, oc_g=0.15, oc_b=0.20, sh0_r=1.4, sh0_g=1.6, sh0_b=1.9,
+                          sh1z_r=0.2, sh1z_g=0.2, sh1z_b=0.25, sh1y_r=0.6, sh1y_g=0.6, sh1y_b=0.7), 1),
+    ("syn-calm-high", dict(windspeed=4.0, winddir=120, choppiness=0.8, height=35.0, angle=72, fov=60, patch_size=900,
+                           oc_r=0.05, oc_g=0.12, oc_b=0.18, sh0_r=1.2, sh0_g=1.4, sh0_b=1.7,
+                          sh1x_r=-0.3, sh1x_g=-0.2, sh1x_b=-0.2, sh1y_r=0.1, sh1y_g=0.15, sh1y_b=0.2), 2),
+    ("syn-moderate", dict(windspeed=8.0, winddir=60, choppiness=1.2, height=8.0, angle=82, fov=60, patch_size=600,
+                          oc_r=0.08, oc_g=0.18, oc_b=0.24, sh0_r=1.3, sh0_g=1.5, sh0_b=1.8,
+                          sh1z_r=-0.2, sh1z_g=-0.1, sh1z_b=0.0, sh1y_r=0.5, sh1y_g=0.45, sh1y_b=0.4), 3),
+    ("syn-rough-low", dict(windspeed=18.0, winddir=90, choppiness=1.8, height=4.0, angle=88, fov=50, patch_size=1200,
+                           oc_r=0.04, oc_g=0.10, oc_b=0.14, sh0_r=1.1, sh0_g=1.2, sh0_b=1.4,
+                          sh1x_r=0.3, sh1x_g=0.3, sh1x_b=0.35, sh1y_r=0.0, sh1y_g=0.05, sh1y_b=0.1), 4),
+    ("syn-rough-high", dict(windspeed=25.0, winddir=150, choppiness=2.2, height=55.0, angle=68, fov=70, patch_size=1800,
+                            oc_r=0.07, oc_g=0.14, oc_b=0.19, sh0_r=1.5, sh0_g=1.5, sh0_b=1.6,
+                          sh1z_r=0.4, sh1z_g=0.3, sh1z_b=0.2, sh1y_r=0.7, sh1y_g=0.6, sh1y_b=0.5), 5),
+    ("syn-mid-wide", dict(windspeed=12.0, winddir=10, choppiness=1.0, height=18.0, angle=78, fov=80, patch_size=800,
+                          oc_r=0.10, oc_g=0.16, oc_b=0.20, sh0_r=1.6, sh0_g=1.6, sh0_b=1.7,
+                          sh1x_r=-0.1, sh1z_g=0.1, sh1y_r=0.2, sh1y_g=0.3, sh1y_b=0.4), 6),
+]
+
+
+def synthetic_scenes(width=480, height=320):
+    from stillwave.fit.synthetic import procedural_backdrop, synthetic_scene
+
+    out = []
+    for name, truth, seed in SYNTHETIC:
+        p = Params().replace(**truth)
+        images = synthetic_scene(p, procedural_backdrop(width, height, seed))[0]
+        out.append((name, images, p))
+    return out
+
+
+def mirror_reflection(photo: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The photo mirrored at each column's shoreline (the paper's dataset approximation)."""
+    h, w = mask.shape
+    refl = photo.copy()
+    water = mask >= 128
+    for x in range(w):
+        rows = np.nonzero(water[:, x])[0]
+        if len(rows) == 0:
+            continue
+        b = rows[0]
+        ys = np.arange(b, h)
+        src = np.clip(2 * b - ys - 1, 0, h - 1)
+        refl[ys, x] = photo[src, x]
+    return refl
+
+
+def real_scenes(max_width=640):
+    import cv2
+
+    from stillwave.io import load_photo
+    from stillwave.render import SceneImages
+
+    spec = json.loads((REPO / "bench" / "segment_masks.json").read_text())["photos"]
+    out = []
+    for name, m in spec.items():
+        f = SHARED / "photos" / name
+        if not f.is_file():
+            print(f"skip {name}: {f} not found", file=sys.stderr)
+            continue
+        photo = load_photo(f)
+        h, w = photo.shape[:2]
+        mask = np.zeros((h, w), np.uint8)
+        for poly in m["water"]:
+            cv2.fillPoly(mask, [np.array(poly, np.int32)], 255)
+        for poly in m.get("not_water", []):
+            cv2.fillPoly(mask, [np.array(poly, np.int32)], 0)
+        s = min(1.0, max_width / w)
+        if s < 1:
+            size = (int(round(w * s)), int(round(h * s)))
+            photo = cv2.resize(photo, size, interpolation=cv2.INTER_AREA)
+            mask = cv2.resize(mask, size, interpolation=cv2.INTER_AREA)
+        out.append(("real-" + Path(name).stem, SceneImages.from_arrays(photo, mask, mirror_reflection(photo, mask)), None))
+    return out
+
+
+def param_error(est: Params, truth: Params) -> dict:
+    err = {}
+    for n in GEOMETRY_NAMES:
+        s = SPEC_BY_NAME[n]
+        d = abs(getattr(est, n) - getattr(truth, n))
+        if n == "winddir":  # the spectrum's direction is 180-periodic in its cos^2 spreading: report both
+            d = min(d, 180 - d)
+        err[n] = round(d / (s.hi - s.lo), 4)
+    err["mean"] = round(float(np.mean([err[n] for n in GEOMETRY_NAMES])), 4)
+    return err
+
+
+def _save(stage: str, obj: dict) -> None:
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    tmp = RESULTS / f".fit_{stage}.json.tmp"
+    tmp.write_text(json.dumps(obj, indent=1) + "\n")
+    os.replace(tmp, RESULTS / f"fit_{stage}.json")
+
+
+def _load(stage: str) -> dict:
+    f = RESULTS / f"fit_{stage}.json"
+    return json.loads(f.read_text()) if f.is_file() else {}
+
+
+# --- stage: energy variants --------------------------------------------------------------
+def stage_variants(scenes, backbone, n_cand: int, n_speed: int) -> dict:
+    from scipy.stats import spearmanr
+
+    from stillwave.fit.energy import VARIANTS, Energy
+    from stillwave.fit.search import GeometryProblem
+
+    import torch
+
+    torch.set_num_threads(1)
+    res = {"evals_per_s": {}, "spearman": {}, "torch_threads": 1, "load_avg": os.getloadavg()}
+    name0, im0, _ = scenes[0]
+    rng = np.random.default_rng(0)
+    ps = [Params().replace(**{n: SPEC_BY_NAME[n].lo + rng.random() * (SPEC_BY_NAME[n].hi - SPEC_BY_NAME[n].lo)
+                              for n in GEOMETRY_NAMES}) for _ in range(n_speed)]
+    for v in VARIANTS:
+        e = Energy(im0, v, backbone=backbone)
+        e.render_solved(ps[:2])
+        t = time.perf_counter()
+        c = time.process_time()
+        fr, _ = e.render_solved(ps)
+        e.score(fr)
+        wall, cpu = time.perf_counter() - t, time.process_time() - c
+        t = time.perf_counter()
+        e.score(e.render(ps))
+        wall_given = time.perf_counter() - t
+        res["evals_per_s"][v] = {"solved_colors": round(n_speed / wall, 2), "given_colors": round(n_speed / wall_given, 2),
+                                 "cpu_ms_per_eval": round(1000 * cpu / n_speed, 1), "scene": name0}
+        print(f"[variants] {v}: {res['evals_per_s'][v]}", file=sys.stderr, flush=True)
+    for name, im, truth in scenes:
+        center = truth if truth is not None else Params()
+        prob = GeometryProblem(Energy(im, "cheap", backbone=backbone), center)
+        cu = prob.to_unit(center)
+        x = np.concatenate([rng.random((n_cand // 2, prob.dim)),
+                            np.clip(cu + 0.08 * rng.standard_normal((n_cand - n_cand // 2, prob.dim)), 0, 1)])
+        geoms = [prob.to_params(xi) for xi in x]
+        energies = {}
+        for v in VARIANTS:
+            e = Energy(im, v, backbone=backbone)
+            vals = []
+            for i in range(0, len(geoms), 8):
+                fr, _ = e.render_solved(geoms[i : i + 8])
+                vals.append(e.score(fr).energy)
+            energies[v] = np.concatenate(vals)
+            print(f"[variants] {name} {v} done", file=sys.stderr, flush=True)
+        res["spearman"][name] = {v: round(float(spearmanr(energies[v], energies["full"]).statistic), 4)
+                                 for v in VARIANTS if v != "full"}
+        # ranking among the better half (what matters late in a search)
+        good = energies["full"] <= np.median(energies["full"])
+        res["spearman"][name + ":best-half"] = {v: round(float(spearmanr(energies[v][good], energies["full"][good]).statistic), 4)
+                                                for v in VARIANTS if v != "full"}
+        res["spearman"][name + ":n"] = len(geoms)
+        print(f"[variants] {name}: {res['spearman'][name]}", file=sys.stderr, flush=True)
+        _save("variants", res)
+    return res
+
+
+# --- stage: optimisers at equal budgets ---------------------------------------------------
+def _curve(history) -> list:
+    return [[h.evals, round(h.seconds, 2), round(h.best, 5)] for h in history]
+
+
+def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None) -> dict:
+    from stillwave.fit.energy import Energy
+    from stillwave.fit.search import DEFAULT_OPTIMIZER, FitConfig, estimate_params
+
+    res = _load("fit") or {"runs": {}}
+    res["budget_seconds"] = budget
+    for name, im, truth in scenes:
+        cheap = Energy(im, "cheap", backbone=backbone)
+        full = Energy(im, "full", backbone=backbone)
+        entry = res["runs"].setdefault(name, {})
+        if truth is not None and "energy_true_params" not in entry:
+            t = full([truth])
+            entry["energy_true_params"] = float(t.energy[0])
+            entry["energy_true_params_terms"] = [float(t.dists[0]), float(t.hist[0])]
+        start = Params()
+        entry["energy_start"] = float(full([start]).energy[0])
+        for opt in optimizers:
+            if only_default_on is not None and name not in only_default_on and opt != DEFAULT_OPTIMIZER:
+                continue
+            t0 = time.perf_counter()
+            load0 = os.getloadavg()[0]
+            r = estimate_params(im, FitConfig(optimizer=opt, budget_seconds=budget, seed=0), start=start,
+                                backbone=backbone, energies=(cheap, full), t_start=t0)
+            run = {"energy": r.energy, "dists": r.dists, "hist": r.hist, "search_energy": r.search_energy,
+                   "evals": r.evals, "seconds": round(r.seconds, 2), "load_avg_1min": [load0, os.getloadavg()[0]],
+                   "params": r.params.to_dict(), "curve": _curve(r.history)}
+            if truth is not None:
+                run["param_error"] = param_error(r.params, truth)
+            entry[opt] = run
+            print(f"[fit] {name} {opt}: energy {r.energy:.4f} (search {r.search_energy:.4f}) {r.evals} evals "
+                  f"{r.seconds:.1f} s" + (f" true {entry['energy_true_params']:.4f} err {run['param_error']['mean']}" if truth else ""),
+                  file=sys.stderr, flush=True)
+            _save("fit", res)
+    return res
+
+
+# --- stage: the paper's cuckoo search to 19,000 evaluations --------------------------------
+def stage_cuckoo(scenes, backbone, evals: int, max_seconds: float, variant: str, optimizer: str) -> dict:
+    from stillwave.fit.energy import Energy
+    from stillwave.fit.search import FitConfig, estimate_params
+
+    res = _load("cuckoo") or {"runs": {}}
+    res.update(evals_target=evals, variant=variant, optimizer=optimizer, colors="search (all 22 numbers, as the paper)")
+    for name, im, truth in scenes:
+        cheap = Energy(im, variant, backbone=backbone)
+        full = Energy(im, "full", backbone=backbone)
+        t0 = time.perf_counter()
+        r = estimate_params(im, FitConfig(optimizer=optimizer, budget_seconds=max_seconds, max_evals=evals, seed=0,
+                                          colors="search", variant=variant), start=Params(),
+                            backbone=backbone, energies=(cheap, full), t_start=t0)
+        run = {"energy": r.energy, "search_energy": r.search_energy, "evals": r.evals, "seconds": round(r.seconds, 1),
+               "iterations": len(r.history), "terminated": r.terminated, "reached_target": r.evals >= evals,
+               "params": r.params.to_dict(), "curve": _curve(r.history)[:: max(1, len(r.history) // 200)]}
+        if truth is not None:
+            run["param_error"] = param_error(r.params, truth)
+        res["runs"][name] = run
+        print(f"[cuckoo] {name}: energy {r.energy:.4f} after {r.evals} evals, {r.seconds:.0f} s", file=sys.stderr, flush=True)
+        _save("cuckoo", res)
+    return res
+
+
+# --- report -------------------------------------------------------------------------------
+def report() -> dict:
+    from stillwave.fit.search import DEFAULT_OPTIMIZER
+
+    v, f, c = _load("variants"), _load("fit"), _load("cuckoo")
+    out = {"bench": "fit", "default_optimizer": DEFAULT_OPTIMIZER, "machine": machine(),
+           "evals_per_s": {k: x["solved_colors"] for k, x in v.get("evals_per_s", {}).items()},
+           "evals_per_s_detail": v.get("evals_per_s", {}),
+           "spearman_vs_full": v.get("spearman", {}), "budget_seconds": f.get("budget_seconds"), "scenes": {}}
+    optimizers = set()
+    for name, e in f.get("runs", {}).items():
+        s = {}
+        if DEFAULT_OPTIMIZER in e:
+            s["energy_default_60s"] = round(e[DEFAULT_OPTIMIZER]["energy"], 5)
+            s["evals_default_60s"] = e[DEFAULT_OPTIMIZER]["evals"]
+        if "energy_true_params" in e:
+            s["energy_true_params"] = round(e["energy_true_params"], 5)
+            if "energy_default_60s" in s:
+                s["ratio_default_to_true"] = round(s["energy_default_60s"] / s["energy_true_params"], 4)
+        for opt, run in e.items():
+            if isinstance(run, dict) and "energy" in run:
+                optimizers.add(opt)
+                s.setdefault("energy_60s_by_optimizer", {})[opt] = round(run["energy"], 5)
+                if "param_error" in run:
+                    s.setdefault("param_error_mean_by_optimizer", {})[opt] = run["param_error"]["mean"]
+        cr = c.get("runs", {}).get(name)
+        if cr:
+            s["energy_cuckoo_19k"] = round(cr["energy"], 5)
+            s["cuckoo_19k_evals"] = cr["evals"]
+            s["cuckoo_19k_seconds"] = cr["seconds"]
+            if "energy_default_60s" in s:
+                s["default_beats_cuckoo_19k"] = s["energy_default_60s"] <= cr["energy"]
+        out["scenes"][name] = s
+    syn = [s for k, s in out["scenes"].items() if "ratio_default_to_true" in s]
+    out["synthetic_target_met"] = f"{sum(s['ratio_default_to_true'] <= 1.02 for s in syn)}/{len(syn)}"
+    real = [s for k, s in out["scenes"].items() if "default_beats_cuckoo_19k" in s]
+    out["cuckoo_target_met"] = f"{sum(s['default_beats_cuckoo_19k'] for s in real)}/{len(real)}"
+    # mean rank of each optimiser over the scenes where all ran
+    ranks = {o: [] for o in optimizers}
+    for s in out["scenes"].values():
+        d = s.get("energy_60s_by_optimizer", {})
+        if set(d) == optimizers and len(d) > 1:
+            for r, o in enumerate(sorted(d, key=d.get)):
+                ranks[o].append(r + 1)
+    out["mean_rank_60s"] = {o: round(float(np.mean(r)), 2) for o, r in ranks.items() if r}
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stage", choices=("all", "variants", "fit", "cuckoo", "report"), default="all")
+    ap.add_argument("--budget", type=float, default=60.0, help="seconds per fit (default 60)")
+    ap.add_argument("--optimizers", default="cmaes,de,cuckoo,random")
+    ap.add_argument("--compare-on", default=None, help="comma list of scenes where all optimisers run (default: all)")
+    ap.add_argument("--scenes", default=None, help="comma list of scene names (default: all)")
+    ap.add_argument("--candidates", type=int, default=100, help="candidates per scene for the Spearman check")
+    ap.add_argument("--spearman-scenes", default="syn-moderate,syn-rough-high,real-plasma-summer_1am")
+    ap.add_argument("--cuckoo-evals", type=int, default=19000)
+    ap.add_argument("--cuckoo-max-seconds", type=float, default=3600.0)
+    ap.add_argument("--cuckoo-variant", default="cheap")
+    ap.add_argument("--cuckoo-optimizer", default="cuckoo-pipelined", choices=("cuckoo", "cuckoo-pipelined"))
+    ap.add_argument("--cuckoo-scenes", default=None, help="default: the real photos")
+    ap.add_argument("--quick", action="store_true", help="tiny run to check the plumbing")
+    args = ap.parse_args()
+
+    from stillwave.fit.dists import load_backbone
+
+    backbone = load_backbone()
+    print(f"[bench] DISTS backbone: {backbone.metric_name}", file=sys.stderr, flush=True)
+    if args.quick:
+        args.budget, args.candidates, args.cuckoo_evals = 10.0, 8, 200
+    if args.stage != "report":
+        scenes = synthetic_scenes() + real_scenes()
+        if args.scenes:
+            keep = args.scenes.split(",")
+            scenes = [s for s in scenes if s[0] in keep]
+        if args.quick:
+            scenes = scenes[:1] + [s for s in scenes if s[0].startswith("real")][:1]
+    if args.stage in ("all", "variants"):
+        sp = args.spearman_scenes.split(",")
+        sel = [s for s in scenes if s[0] in sp] or scenes[:2]
+        stage_variants(sel, backbone, args.candidates, 8 if args.quick else 16)
+    if args.stage in ("all", "fit"):
+        stage_fit(scenes, backbone, args.optimizers.split(","), args.budget,
+                  only_default_on=None if not args.compare_on else args.compare_on.split(","))
+    if args.stage in ("all", "cuckoo"):
+        want = args.cuckoo_scenes.split(",") if args.cuckoo_scenes else None
+        sel = [s for s in scenes if (s[0] in want if want else s[2] is None)]
+        stage_cuckoo(sel, backbone, args.cuckoo_evals, args.cuckoo_max_seconds, args.cuckoo_variant, args.cuckoo_optimizer)
+    out = report()
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "fit.json").write_text(json.dumps(out, indent=1) + "\n")
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
