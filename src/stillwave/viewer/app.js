@@ -106,8 +106,9 @@
   const waterPrograms = {};
   function waterProgram() {
     const grid = state.geometry === "grid" ? 1 : 0;
-    const defs = { MODE: MODES[state.mode] ?? 1, BALLS: state.balls.length ? 1 : 0, DEBUG: state.debug | 0, GEOMETRY: grid };
-    const key = `${defs.MODE}:${defs.BALLS}:${defs.DEBUG}:${grid}`;
+    const defs = { MODE: MODES[state.mode] ?? 1, BALLS: state.balls.length ? 1 : 0, DEBUG: state.debug | 0, GEOMETRY: grid,
+      TIMELAPSE: SETS.length > 1 ? 1 : 0 };
+    const key = Object.values(defs).join(":");
     if (!waterPrograms[key]) {
       waterPrograms[key] = grid ? SWGL.program(gl, "waterGrid", defs, "gridVertex") : SWGL.program(gl, "water", defs);
     }
@@ -546,6 +547,10 @@
       }
       drag = null;
     });
+    window.addEventListener("keydown", (e) => {
+      if (e.code === "Space" && e.target === document.body) { e.preventDefault(); state.playing = !state.playing; updatePlay(); }
+    });
+    canvas.addEventListener("webglcontextlost", (e) => { e.preventDefault(); fail("The GPU context was lost; reload the page."); });
     canvas.addEventListener("wheel", (e) => {
       e.preventDefault();
       const [u, v] = canvasUV(e);

@@ -34,7 +34,7 @@ bool intersectSurface(vec3 d, float t0, float lod, out vec3 p, out vec2 slope) {
   vec4 a; float b;
   float lev = min(floor(lod + 0.5), uTopLevel);
   for (int it = 0; it < INTERSECT_STEPS; it++) {
-    sampleSurface(q, lev, a, b);
+    a = textureLod(uSurfA, q / uPatch, lev);  // (Dx, eta, Dz) only: the slopes are not needed yet
     float t = (uCamH - a.y) / -d.y;
     q = t * d.xz - uLambda * a.xz;
   }

@@ -11,12 +11,20 @@ uniform sampler2D uRefl1;
 uniform float uBlend;      // time-lapse: weight of set 1's textures
 out vec4 outColor;
 
+#ifndef TIMELAPSE
+#define TIMELAPSE 0
+#endif
+#if TIMELAPSE
 vec3 photoAt(vec2 uv) { return mix(texture(uPhoto0, uv).rgb, texture(uPhoto1, uv).rgb, uBlend); }
 vec3 reflAt(vec2 uv) { return mix(texture(uRefl0, uv).rgb, texture(uRefl1, uv).rgb, uBlend); }
+#else
+vec3 photoAt(vec2 uv) { return texture(uPhoto0, uv).rgb; }
+vec3 reflAt(vec2 uv) { return texture(uRefl0, uv).rgb; }
+#endif
 
 // compile-time variants (a uniform branch still costs its dead side on some GPUs and on
 // SwiftShader): MODE 0 full march, 1 precomputed collisions, 2 no walls (benchmark floor);
-// BALLS 0/1; GEOMETRY 0 per-pixel intersection, 1 projected grid; DEBUG 0 the frame, 1 T, 2 F, 3/4 texture u/v, 5/6/7 r (16-bit encodings, tests)
+// BALLS 0/1; TIMELAPSE 0/1 (blend two sets' textures); GEOMETRY 0 per-pixel intersection, 1 projected grid; DEBUG 0 the frame, 1 T, 2 F, 3/4 texture u/v, 5/6/7 r (16-bit encodings, tests)
 #ifndef MODE
 #define MODE 1
 #endif
