@@ -298,3 +298,35 @@ def test_real_photo_scene_from_its_folder(tmp_path, open_page):
     land_rows = rows * h < shore - 4
     assert np.abs(a[water_rows].astype(int) - b[water_rows]).mean() > 1.0
     assert np.array_equal(a[land_rows], b[land_rows])
+
+
+def test_exported_json_renders_offline_like_the_page(scene, tmp_path, open_page):
+    """End to end: `stillwave view` page -> slider edit -> export JSON -> `stillwave render
+    --params` still; the offline still equals the page's frame within the full-march tolerance."""
+    from PIL import Image
+
+    from stillwave.cli import main
+    from stillwave.params import dump_params_file
+    from stillwave.scene import create_scene
+
+    ph, m, rf = scene
+    for name, a in (("p.png", ph), ("m.png", m), ("r.png", rf)):
+        Image.fromarray(a).save(tmp_path / name)
+    dump_params_file(str(tmp_path / "fit.json"), TEST_PARAMS)
+    create_scene(tmp_path / "p.png", tmp_path / "s", mask_path=tmp_path / "m.png", reflection_path=tmp_path / "r.png",
+                 params_path=tmp_path / "fit.json")
+    assert main(["view", str(tmp_path / "s"), "-o", str(tmp_path / "v.html"), "--grid", str(GRID), "--mode", "full"]) == 0
+    vp = open_page(tmp_path / "v.html")
+    vp.eval("""() => { const e = document.getElementById('p-windspeed'); e.value = '9.5'; e.dispatchEvent(new Event('input'));
+                       const f = document.getElementById('p-sh1y_g'); f.value = '0.6'; f.dispatchEvent(new Event('input')); }""")
+    got = vp.frame(T)
+    with vp.page.expect_download() as dl:
+        vp.page.click("#export")
+    exported = tmp_path / "edited.json"
+    dl.value.save_as(exported)
+    still = tmp_path / "still.png"
+    assert main(["render", str(tmp_path / "s"), "-o", str(still), "--params", str(exported), "--time", str(T),
+                 "--size", f"{W}x{H}", "--grid", str(GRID), "--quiet"]) == 0
+    ref = np.asarray(Image.open(still).convert("RGB"))
+    mean, frac, land = _stats(got, ref, m >= 128)
+    assert mean <= FULL_TOL[0] and frac <= FULL_TOL[1] and land == 0

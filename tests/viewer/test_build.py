@@ -105,3 +105,21 @@ def test_large_scenes_are_downscaled():
     d = _data(build_viewer_html(ph, m, rf, None, ViewerSettings(grid=16, max_size=128)))
     assert (d["width"], d["height"]) == (128, 72)
     assert d["sets"] == [Params().to_dict()]  # no fitted parameters yet: the defaults
+
+
+def test_time_lapse_scene_textures(tmp_path):
+    from stillwave.io import save_png
+    from stillwave.scene import Scene
+    from stillwave.viewer.build import build_viewer_from_scene
+
+    dusk = TEST_PARAMS.replace(oc_r=0.5)
+    root = _scene(tmp_path, params=(TEST_PARAMS, dusk, TEST_PARAMS))
+    scene = Scene.open(root)
+    _, _, rf = synthetic_scene(64, 36)
+    save_png(root / "reflection.1.png", rf[::-1].copy())
+    scene.meta["files"]["reflection.1"] = "reflection.1.png"
+    scene.save()
+    d = _data(build_viewer_from_scene(root, ViewerSettings(grid=16)))
+    assert len(d["sets"]) == 3 and len(d["photos"]) == 3 and len(d["reflections"]) == 3
+    assert d["reflections"][1] != d["reflections"][0] == d["reflections"][2]
+    assert d["photos"][0] == d["photos"][1]
