@@ -123,3 +123,25 @@ def test_time_lapse_scene_textures(tmp_path):
     assert len(d["sets"]) == 3 and len(d["photos"]) == 3 and len(d["reflections"]) == 3
     assert d["reflections"][1] != d["reflections"][0] == d["reflections"][2]
     assert d["photos"][0] == d["photos"][1]
+
+
+def test_view_serve_subprocess(tmp_path):
+    """`stillwave view DIR --serve --port 0` prints its 127.0.0.1 URL and serves the page there."""
+    import os
+    import subprocess
+    import sys
+
+    scene = _scene(tmp_path)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "stillwave", "view", str(scene), "--serve", "--port", "0", "--grid", "16"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        line = proc.stdout.readline()
+        m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
+        assert m, line + proc.stderr.read() if proc.poll() is not None else line
+        with urllib.request.urlopen(m.group(0), timeout=10) as r:
+            page = r.read().decode()
+        assert '<canvas id="view">' in page and '"grid":16' in page
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
