@@ -48,7 +48,9 @@ class ViewerPage:
         self.page = browser.new_page(viewport={"width": 900, "height": 700})
         self.errors: list[str] = []
         self.requests: list[str] = []
-        self.page.on("console", lambda m: self.errors.append(f"console.{m.type}: {m.text}") if m.type in ("error", "warning") else None)
+        # console errors fail a test; warnings (e.g. Chrome's "GPU stall due to ReadPixels" when a
+        # test reads the frame back) do not
+        self.page.on("console", lambda m: self.errors.append(f"console.{m.type}: {m.text}") if m.type == "error" else None)
         self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
         self.page.on("request", lambda r: self.requests.append(r.url))
         self.url = path.resolve().as_uri() + "?" + query

@@ -5,11 +5,12 @@ Tolerances (8-bit sRGB levels, over the water pixels of a 192x108 frame, grid 12
   water pixels differ by more than 8 levels in some channel (float32 on the GPU against float64:
   a march step or a mip sample can land the other side of a mask edge); measured: mean 0.003,
   max 1 level;
-- precomputed collisions: mean <= 1.0 and at most 3% beyond 8 levels (the supplemental's
-  approximation: 16 directions per 4x4 block); measured: mean 0.41, 1.0% beyond 8 levels;
+- precomputed collisions: mean <= 0.5 and at most 1.5% beyond 8 levels (the supplemental's
+  approximation: 16 directions per 4x4 block); measured: mean 0.09, 0.13% beyond 8 levels
+  (windspeed 9, choppiness 1.5: mean 0.32, 0.67%);
 - the projected grid (2-pixel cells) instead of the per-pixel intersection: mean <= 2.0 and at
   most 5% beyond 8 levels (the mesh interpolates the displaced surface between vertices);
-  measured: mean 1.07, 2.2% beyond 8 levels;
+  measured: mean 0.65, 2.2% beyond 8 levels;
 - outside the mask the photo is untouched: exactly equal.
 """
 
@@ -30,7 +31,7 @@ pytestmark = pytest.mark.browser
 
 W, H, GRID, T = 192, 108, 128, 1.3
 FULL_TOL = (0.25, 0.005)
-PRECOMPUTED_TOL = (1.0, 0.03)
+PRECOMPUTED_TOL = (0.5, 0.015)
 GRID_TOL = (2.0, 0.05)
 
 

@@ -112,10 +112,12 @@ uniform vec2 uOutSize;        // output pixels (w, h)
 vec2 pixelUV(vec2 pix) {      // output pixel centre (x right, y down, continuous) -> full-frame uv
   return uWindow.xy + pix / uOutSize * (uWindow.zw - uWindow.xy);
 }
-// the block's representative ray: the flat-water mirror direction r0 at the block centre, and
-// the hemisphere's 16 directions: r0 turned about the vertical by 2 pi j / 16 (uniform azimuth)
+// the block's representative ray: the flat-water mirror direction r0 at the centre of the
+// block's bottom row (its nearest water: a wall in front of any of the block's pixels is in front
+// of this point too), and the hemisphere's 16 directions: r0 turned about the vertical by
+// 2 pi j / 16 (uniform in azimuth)
 bool blockRay(ivec2 blk, out vec3 p0, out vec3 r0) {
-  vec2 uv = pixelUV(vec2(blk * BLOCK) + 0.5 * float(BLOCK));
+  vec2 uv = pixelUV(vec2(blk * BLOCK) + vec2(0.5 * float(BLOCK), float(BLOCK) - 0.5));
   vec3 d = camRay(uv);
   p0 = vec3(0.0); r0 = vec3(0.0, 1.0, 0.0);
   if (d.y >= -1e-4) return false;
