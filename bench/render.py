@@ -53,8 +53,11 @@ def bench_search(batch: int = 64) -> dict:
     r = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st), warmup=1, runs=5)
     st128 = RenderSettings(grid=128, march_steps=32)
     r128 = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st128), warmup=1, runs=3)
+    cores = 2
     return {
         "search_frames_per_s": batch / r["median_s"],
+        # what the 2 cores would give if nothing else ran: frames per CPU-second times the cores
+        "search_frames_per_s_cpu_time_2_cores": cores * batch / r["median_cpu_s"],
         "search_ms_per_frame": 1e3 * r["median_s"] / batch,
         "search_frames_per_s_grid128": batch / r128["median_s"],
         "search_batch": batch,
@@ -71,7 +74,7 @@ def bench_video() -> dict:
     st = RenderSettings(grid=512)
     ts = iter(np.linspace(0, 7.9, 100))
     r = timed(lambda: render_frame(images, p, float(next(ts)), size=(1920, 1080), settings=st), warmup=1, runs=5)
-    return {"video_frame_s_1080p": r["median_s"], "video_timing": r}
+    return {"video_frame_s_1080p": r["median_s"], "video_frame_cpu_s_1080p": r["median_cpu_s"], "video_timing": r}
 
 
 def child_4k() -> None:
