@@ -131,13 +131,14 @@ def _timing_child(photo_path: str, runs: int) -> None:
         photo[1400:] = (30, 60, 90)
     pred = NetPredictor(build_water())
     pred(np.zeros((1, 512, 512, 3), np.uint8))  # warm-up: trace and freeze once
-    secs, patches = [], None
+    secs, cpu, patches = [], [], None
     for _ in range(runs):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         r = water_probability(photo, pred)
         secs.append(time.perf_counter() - t)
+        cpu.append(time.process_time() - c)
         patches = r.patches
-    print(json.dumps({"seconds": secs, "patches": patches,
+    print(json.dumps({"seconds": secs, "cpu_seconds": cpu, "patches": patches, "loadavg": os.getloadavg()[0],
                       "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 
 
@@ -190,6 +191,8 @@ def main() -> int:
             t = json.loads(out.stdout.strip().splitlines()[-1])
             res["seconds_4032x3024"] = float(np.median(t["seconds"]))
             res["seconds_4032x3024_runs"] = t["seconds"]
+            res["cpu_seconds_4032x3024_runs"] = t["cpu_seconds"]  # both threads together
+            res["loadavg_during_timing"] = t["loadavg"]
             res["patches_4032x3024"] = t["patches"]
             res["peak_rss_mb_4032x3024"] = t["peak_rss_mb"]
             res["timing_photo"] = big.name if big.is_file() else "synthetic stand-in"

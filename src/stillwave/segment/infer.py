@@ -230,12 +230,13 @@ def guided_upscale(prob: np.ndarray, guide: np.ndarray, *, radius: int = 8, eps:
 class NetPredictor:
     """Wrap a WaterNet as a Predictor: (B, P, P, 3) uint8 -> (B, P, P) float32 probability.
 
-    The network runs at a fixed patch size, so it is traced and frozen once
-    (torch.jit.optimize_for_inference: conv+ReLU fusion, prepacked weights; about 2x faster
-    on these CPUs); the stride-4 logit is brought to the patch size with TF's legacy
-    bilinear alignment (output pixel i samples logit i / 4), as the model was trained."""
+    The stride-4 logit is brought to the patch size with TF's legacy bilinear alignment
+    (output pixel i samples logit i / 4), as the model was trained, then squashed.
+    ``jit=True`` traces and freezes the network first (torch.jit.optimize_for_inference);
+    measured here it costs about 9 CPU-seconds once and saved no CPU time per patch, so it
+    is off by default."""
 
-    def __init__(self, net, *, threads: int | None = None, jit: bool = True):
+    def __init__(self, net, *, threads: int | None = None, jit: bool = False):
         import torch
 
         self.torch = torch

@@ -184,7 +184,7 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        losses.append(float(loss))
+        losses.append(float(loss.detach()))
         step += 1
         if step % 10 == 0:
             rec = {"step": step, "loss": float(np.mean(losses[-10:])), "lr": opt.param_groups[0]["lr"], "time": time.time()}
