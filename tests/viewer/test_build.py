@@ -145,3 +145,22 @@ def test_view_serve_subprocess(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def test_cli_params_set_and_missing_reflection(tmp_path, capsys):
+    from stillwave.params import dump_params_file
+    from stillwave.scene import Scene
+
+    scene = _scene(tmp_path)
+    meta = Scene.open(scene)
+    (scene / meta.meta["files"].pop("reflection")).unlink()
+    meta.save()
+    other = TEST_PARAMS.replace(windspeed=11.0)
+    dump_params_file(str(tmp_path / "other.json"), other, demo=True)
+    out = tmp_path / "v.html"
+    assert main(["view", str(scene), "-o", str(out), "--grid", "16", "--params", str(tmp_path / "other.json"),
+                 "--set", "fov=70"]) == 0
+    assert "mirrored" in capsys.readouterr().err
+    d = _data(out.read_text())
+    assert d["sets"] == [other.replace(fov=70.0).to_dict()]
+    assert main(["view", str(scene), "-o", str(out), "--set", "nonsense=1"]) == 2

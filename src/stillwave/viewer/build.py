@@ -14,6 +14,7 @@ import base64
 import io
 import json
 import re
+import sys
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -241,18 +242,34 @@ def _html_escape(s: str) -> str:
 _TL_KEY = re.compile(r"^(photo|reflection)\.(\d+)$")
 
 
-def build_viewer_from_scene(scene_dir: str | Path, settings: ViewerSettings | None = None) -> str:
+def build_viewer_from_scene(
+    scene_dir: str | Path,
+    settings: ViewerSettings | None = None,
+    *,
+    params: Sequence[Params] | None = None,
+    quiet: bool = True,
+) -> str:
     """The page for a scene folder. Several parameter sets (time-lapse) may come with their own
     photo and reflection textures, named in scene.json's files as "photo.1", "reflection.1", ...
-    (set 0 uses "photo" and "reflection"); a set without its own textures uses set 0's."""
+    (set 0 uses "photo" and "reflection"); a set without its own textures uses set 0's.
+    ``params`` replaces the scene's parameter sets. A scene without a reflection texture yet uses
+    the photo mirrored at the shore (stillwave.render.textures.mirror_texture), as `render` does."""
     from ..io import load_photo, load_rgb
     from ..scene import Scene
 
     scene = Scene.open(scene_dir)
     photo = scene.photo()
     mask = scene.mask()
-    refl = scene.reflection()
-    params = scene.params()
+    if scene.has("reflection"):
+        refl = scene.reflection()
+    else:
+        from ..render.textures import mirror_texture
+
+        if not quiet:
+            print("note: no reflection texture yet (run `stillwave reflect`); using the photo mirrored at the shore",
+                  file=sys.stderr)
+        refl = mirror_texture(photo, mask)
+    params = list(params) if params is not None else scene.params()
     photos, refls = [photo], [refl]
     files = scene.meta.get("files", {})
     for i in range(1, len(params)):

@@ -41,6 +41,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="reflection: precomputed collisions (supplemental optimisation) or the full per-pixel march")
     p.add_argument("--max-size", type=int, default=d.max_size,
                    help=f"longest side of the images inlined in the page; larger scenes are downscaled (default {d.max_size})")
+    p.add_argument("--params", metavar="P.json",
+                   help="parameter set(s) to start from (our format or the authors' demo format) instead of the scene's")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="edit one parameter of every set, e.g. --set windspeed=12 (repeatable)")
     p.set_defaults(func=run)
 
 
@@ -50,7 +54,14 @@ def run(args: argparse.Namespace) -> int:
         march_steps=args.march_steps, fresnel=args.fresnel, mode=args.mode, max_size=args.max_size,
     )
     settings.validate()
-    html = build_viewer_from_scene(args.scene, settings)
+    params = None
+    if args.params or args.set:
+        from ..params import Params, load_params_file, parse_set_args
+        from ..scene import Scene
+
+        base = load_params_file(args.params) if args.params else Scene.open(args.scene).params()
+        params = [parse_set_args(args.set, p) for p in (base or [Params()])]
+    html = build_viewer_from_scene(args.scene, settings, params=params, quiet=False)
     if args.serve:
         if args.output:
             raise InputError("--serve and -o are exclusive: --serve writes nothing")
