@@ -192,8 +192,22 @@ def test_beach_ball_appears_and_is_reflected(scene, page_path, open_page):
     # the ball is yellow, and so is its reflection (darker)
     top = with_ball[disk].astype(int)
     assert (top[:, 0] + top[:, 1] - 2 * top[:, 2]).max() > 150
-    # the ball rides the waves: it moves between two times
-    assert not np.array_equal(vp.frame(1.0), vp.frame(3.0))
+    # the ball rides the waves: its own pixels (no reflection, no refraction) move with time
+    vp.eval("SW.state.ballReflection = false")
+    disks = []
+    for t in (1.0, 3.0):
+        with_b = vp.frame(t)
+        vp.eval("SW.state.balls[0].radius = 0.0001")
+        without = vp.frame(t)
+        vp.eval("SW.state.balls[0].radius = 1.0")
+        disks.append(changed(with_b, without))
+    assert disks[0].sum() > 10 and not np.array_equal(disks[0], disks[1])
+    vp.eval("SW.state.ballReflection = true")
+    # the radius control resizes the last ball
+    small = vp.frame(1.0)
+    vp.eval("""() => { const e = document.getElementById('ball-radius'); e.value = '2.5'; e.dispatchEvent(new Event('input')); }""")
+    assert vp.eval("SW.state.balls[0].radius") == 2.5
+    assert (np.abs(vp.frame(1.0).astype(int) - base).max(-1) > 12).sum() > (np.abs(small.astype(int) - base).max(-1) > 12).sum()
     # clicking on the water places a ball too
     vp.eval("SW.clearBalls()")
     vp.page.check("#place")

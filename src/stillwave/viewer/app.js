@@ -518,8 +518,17 @@
     $("mode").addEventListener("change", (e) => { state.mode = e.target.value; dirty.precompute = dirty.frame = true; });
     $("view-reset").addEventListener("click", () => setWindow([0, 0, 1, 1]));
     $("place").addEventListener("change", (e) => { state.placing = e.target.checked; });
-    $("ball-radius").addEventListener("input", (e) => { state.ball.radius = Number(e.target.value); $("ball-radius-out").textContent = state.ball.radius.toFixed(2) + " m"; });
-    $("ball-color").addEventListener("input", (e) => { state.ball.color = e.target.value; });
+    // radius and colour apply to the next balls and to the last one placed
+    const lastBall = () => state.balls[state.balls.length - 1];
+    $("ball-radius").addEventListener("input", (e) => {
+      state.ball.radius = Number(e.target.value);
+      $("ball-radius-out").textContent = state.ball.radius.toFixed(2) + " m";
+      if (lastBall()) { lastBall().radius = state.ball.radius; dirty.frame = true; }
+    });
+    $("ball-color").addEventListener("input", (e) => {
+      state.ball.color = e.target.value;
+      if (lastBall()) { lastBall().color = state.ball.color; dirty.frame = true; }
+    });
     $("ball-refraction").addEventListener("change", (e) => { state.ballRefraction = e.target.checked; dirty.frame = true; });
     $("ball-reflection").addEventListener("change", (e) => { state.ballReflection = e.target.checked; dirty.frame = true; });
     $("clear-balls").addEventListener("click", () => { state.balls = []; dirty.frame = true; });
