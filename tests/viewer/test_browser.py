@@ -66,6 +66,12 @@ def test_loads_clean_and_offline(page_path, open_page):
     vp.frame(0.5)
     vp.eval("SW.setMode('full')")
     vp.frame(0.7)
+    vp.eval("SW.setGeometry('grid')")
+    vp.eval("SW.addBall(0.5, 0.8)")
+    vp.frame(0.9)
+    vp.eval("SW.setMode('precomputed')")
+    vp.frame(1.1)
+    assert vp.eval("SW.glError()") == 0
     assert vp.errors == []
     assert vp.info["width"] == W and vp.info["height"] == H
     # the page itself and nothing else: no network request, not even to data: or blob: hosts

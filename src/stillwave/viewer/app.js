@@ -641,7 +641,7 @@
     renderFrame();
     requestAnimationFrame(tick);
     const err = gl.getError();
-    if (err) console.warn(`WebGL error 0x${err.toString(16)} after the first frame`);
+    if (err) console.error(`WebGL error 0x${err.toString(16)} after the first frame`);
     return { width: OUT_W, height: OUT_H, floatLinear };
   })();
   ready.catch((e) => fail(String(e && e.message || e)));
@@ -656,7 +656,7 @@
     setGeometry: (g) => { state.geometry = g; dirty.frame = true; },
     setWindow, addBall, clearBalls: () => { state.balls = []; dirty.frame = true; }, setTimelapse,
     renderAt: (t) => { state.time = t; renderFrame(true); return { ...timings }; },
-    readPixels, timeFrames, timings,
+    readPixels, timeFrames, timings, glError: () => gl.getError(),
     // the one-off cost of a view change: the collision precompute, synchronised (ms)
     measurePrecompute: () => { dirty.precompute = true; renderFrame(true); return timings.precompute; },
     maskAndBoundary: () => ({ mask: b64(MASK_BYTES), boundary: b64(new Uint8Array(BOUNDARY.buffer)) }),
