@@ -110,7 +110,7 @@
       TIMELAPSE: SETS.length > 1 ? 1 : 0 };
     const key = Object.values(defs).join(":");
     if (!waterPrograms[key]) {
-      waterPrograms[key] = grid ? SWGL.program(gl, "waterGrid", defs, "gridVertex") : SWGL.program(gl, "water", defs);
+      waterPrograms[key] = SWGL.program(gl, "water", defs, grid ? "gridVS" : null);
     }
     return waterPrograms[key];
   }

@@ -30,15 +30,26 @@ __all__ = ["ViewerSettings", "build_viewer_html", "build_viewer_from_scene", "pa
 
 #: JS files in the order they are inlined (each defines one global).
 JS_FILES = ("spectrum.js", "gl.js", "app.js")
-#: GLSL chunk modules (glsl/*.glsl.js), each adding entries to SW_GLSL.
+#: GLSL chunk modules (glsl/*.glsl.js), one chunk each, added to SW_GLSL.
 GLSL_FILES = (
-    "common.glsl.js",
-    "ocean.glsl.js",
+    "common.glsl.js",  # the registry and include resolver: first
+    "constants.glsl.js",
+    "camera.glsl.js",
+    "fullscreen.glsl.js",
+    "phase.glsl.js",
+    "fft.glsl.js",
+    "fields.glsl.js",
+    "downsample.glsl.js",
     "surface.glsl.js",
-    "reflection.glsl.js",
+    "walls.glsl.js",
+    "blocks.glsl.js",
+    "precompute.glsl.js",
+    "reflect_precomputed.glsl.js",
     "shading.glsl.js",
     "balls.glsl.js",
-    "grid.glsl.js",
+    "projected_grid.glsl.js",
+    "grid_varyings.glsl.js",
+    "photo_only.glsl.js",
     "water.glsl.js",
 )
 

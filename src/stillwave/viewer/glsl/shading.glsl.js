@@ -1,8 +1,9 @@
 /* Shading (paper §5; docs/RENDERER.md "Shading"; stillwave.render.kernel.shade_frames):
- * R = 0.8 T + 0.2 SH(r), C = R (F + (1 - F) oc), out = alpha C + (1 - alpha) photo.
- * Real SH levels 0 and 1 in the order Y00, Y1(z), Y1(x), Y1(y); display-referred sRGB values. */
+ * R = 0.8 T + 0.2 SH(r), C = R (F + (1 - F) oc); real SH levels 0 and 1 in the order Y00,
+ * Y1(z), Y1(x), Y1(y); display-referred sRGB values. */
 "use strict";
 SW_GLSL.shading = /* glsl */ `
+#include <constants>
 uniform vec3 uSH[4];      // rows Y00, Y1(z), Y1(x), Y1(y); RGB
 uniform vec3 uOC;         // water (refraction) colour
 uniform int uFresnel;     // 0 dielectric, 1 Schlick

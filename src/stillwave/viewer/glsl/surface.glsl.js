@@ -1,8 +1,9 @@
 /* The displaced ocean surface seen through a pixel (paper §5; docs/RENDERER.md "Intersection"),
- * mirroring stillwave.render.kernel: trilinear pyramid sample at the pixel's footprint, and three
+ * mirroring stillwave.render.kernel: trilinear pyramid sample at the pixel's footprint, and the
  * fixed-point steps that invert the choppy horizontal displacement. */
 "use strict";
 SW_GLSL.surface = /* glsl */ `
+#include <constants>
 uniform sampler2D uSurfA;  // (Dx, eta, Dz, sx), mip pyramid, REPEAT
 uniform sampler2D uSurfB;  // (sz)
 uniform float uPatch;      // patch side (m)

@@ -1,9 +1,17 @@
 /* The frame: water over the photo (paper §5; stillwave.render.kernel.shade_frames), with the
  * reflection from the full march (reference) or the precomputed collisions (supplemental
- * "Rendering optimizations"), beach balls (paper §6, Fig. 9a) and the time-lapse blend of
- * textures (paper §6, Fig. 9b). Assembled from the chunks above. */
+ * "Rendering optimizations"), beach balls (paper §6, Fig. 9a), the time-lapse blend of textures
+ * (paper §6, Fig. 9b) and either surface geometry. */
 "use strict";
 SW_GLSL.water = /* glsl */ `
+#include <constants>
+#include <camera>
+#include <surface>
+#include <walls>
+#include <precomputeCommon>
+#include <reflectPrecomputed>
+#include <shading>
+#include <balls>
 uniform sampler2D uPhoto0;
 uniform sampler2D uPhoto1;
 uniform sampler2D uRefl0;
@@ -36,6 +44,9 @@ vec3 reflAt(vec2 uv) { return texture(uRefl0, uv).rgb; }
 #endif
 #ifndef GEOMETRY
 #define GEOMETRY 0
+#endif
+#if GEOMETRY == 1
+#include <gridVaryings>
 #endif
 void main() {
   ivec2 pix = ivec2(int(gl_FragCoord.x), int(uOutSize.y) - 1 - int(gl_FragCoord.y));
@@ -124,22 +135,3 @@ void main() {
   outColor = vec4(alpha * col + (1.0 - alpha) * ph, 1.0);
 }
 `;
-// shader sources, assembled from the chunks (STYLE.md: one chunk per technique)
-SW_GLSL.programs = {
-  phase: ["header", "constants", "phase"],
-  fft: ["header", "constants", "fft"],
-  fields: ["header", "constants", "fields"],
-  downsample: ["header", "downsample"],
-  precompute: ["header", "constants", "camera", "walls", "precomputeCommon", "precompute"],
-  water: ["header", "constants", "camera", "surface", "walls", "precomputeCommon", "reflectPrecomputed",
-          "shading", "balls", "water"],
-  waterGrid: ["header", "constants", "camera", "surface", "walls", "precomputeCommon", "reflectPrecomputed",
-              "shading", "balls", "gridVaryings", "water"],
-  gridVertex: ["header", "constants", "camera", "surface", "precomputeCommon", "gridVS"],
-  photoOnly: ["header", "constants", "camera", "precomputeCommon", "photoOnly"],
-};
-SW_GLSL.source = function (name, defines = {}) {
-  const defs = Object.entries(defines).map(([k, v]) => `#define ${k} ${v}\n`).join("");
-  return SW_GLSL.programs[name].map((k) => (k === "header" ? SW_GLSL[k] + defs
-    : k === "constants" ? SW_GLSL.kernelConstants + SW_GLSL[k] : SW_GLSL[k])).join("\n");
-};

@@ -1,10 +1,13 @@
 /* The projected grid (paper §5; Johanson 2004): a screen-space mesh whose vertices are projected
- * onto the water plane, displaced by the ocean surface (height and choppy displacement, sampled
- * at the vertex's footprint) and projected back; the rasteriser then interpolates the displaced
- * surface point per pixel. The alternative geometry to the per-pixel intersection (the offline
- * renderer's), which it approximates with one vertex per GRID_SPACING pixels. */
+ * onto the water plane, displaced by the ocean surface at the vertex's footprint and projected
+ * back; the rasteriser interpolates the displaced surface point per pixel. The alternative to
+ * the per-pixel intersection (the offline renderer's), which it approximates. */
 "use strict";
 SW_GLSL.gridVS = /* glsl */ `
+#include <constants>
+#include <camera>
+#include <surface>
+#include <precomputeCommon>
 uniform vec2 uGridCells;   // grid cells (x, y) over the output
 uniform float uGridSpacing;
 uniform vec2 uGridMargin;  // pixels
@@ -39,22 +42,5 @@ void main() {
   vec2 ndc = vec2(2.0 * (fuv.x - uWindow.x) / (uWindow.z - uWindow.x) - 1.0,
                   1.0 - 2.0 * (fuv.y - uWindow.y) / (uWindow.w - uWindow.y));
   gl_Position = vec4(ndc * cz, (2.0 * cz / FAR_DEPTH - 1.0) * cz, cz);
-}
-`;
-SW_GLSL.gridVaryings = /* glsl */ `
-in vec2 vPlane;
-in vec3 vWorld;
-in float vLod;
-`;
-SW_GLSL.photoOnly = /* glsl */ `
-// the background under the projected grid: the photo (pixels the grid does not cover)
-uniform sampler2D uPhoto0;
-uniform sampler2D uPhoto1;
-uniform float uBlend;
-out vec4 outColor;
-void main() {
-  ivec2 pix = ivec2(int(gl_FragCoord.x), int(uOutSize.y) - 1 - int(gl_FragCoord.y));
-  vec2 uv = pixelUV(vec2(pix) + 0.5);
-  outColor = vec4(mix(texture(uPhoto0, uv).rgb, texture(uPhoto1, uv).rgb, uBlend), 1.0);
 }
 `;
