@@ -257,6 +257,26 @@ def stage_cuckoo(scenes, backbone, evals: int, max_seconds: float, variant: str,
 
 
 # --- report -------------------------------------------------------------------------------
+def rescore_cuckoo(backbone) -> None:
+    """Score the cuckoo runs' results with the current ``full`` energy (kept as energy_rescored)."""
+    from stillwave.fit.energy import VARIANTS, Energy
+
+    c = _load("cuckoo")
+    if not c:
+        return
+    scenes = {n: im for n, im, _ in synthetic_scenes() + real_scenes()}
+    key = repr(VARIANTS["full"])
+    for name, run in c.get("runs", {}).items():
+        if run.get("rescored_with") == key or name not in scenes:
+            continue
+        e = Energy(scenes[name], "full", backbone=backbone)
+        run["energy_as_run"] = run["energy"]
+        run["energy"] = float(e([Params.from_dict(run["params"])]).energy[0])
+        run["rescored_with"] = key
+        print(f"[cuckoo] {name}: rescored {run['energy_as_run']:.4f} -> {run['energy']:.4f}", file=sys.stderr, flush=True)
+    _save("cuckoo", c)
+
+
 def report() -> dict:
     from stillwave.fit.search import DEFAULT_OPTIMIZER
 
@@ -306,7 +326,7 @@ def report() -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--stage", choices=("all", "variants", "fit", "cuckoo", "report"), default="all")
+    ap.add_argument("--stage", choices=("all", "variants", "fit", "cuckoo", "rescore", "report"), default="all")
     ap.add_argument("--budget", type=float, default=60.0, help="seconds per fit (default 60)")
     ap.add_argument("--optimizers", default="cmaes,de,cuckoo,random")
     ap.add_argument("--compare-on", default=None, help="comma list of scenes where all optimisers run (default: all)")
@@ -327,7 +347,7 @@ def main() -> int:
     print(f"[bench] DISTS backbone: {backbone.metric_name}", file=sys.stderr, flush=True)
     if args.quick:
         args.budget, args.candidates, args.cuckoo_evals = 10.0, 8, 200
-    if args.stage != "report":
+    if args.stage not in ("report", "rescore"):
         scenes = synthetic_scenes() + real_scenes()
         if args.scenes:
             keep = args.scenes.split(",")
@@ -345,6 +365,8 @@ def main() -> int:
         want = args.cuckoo_scenes.split(",") if args.cuckoo_scenes else None
         sel = [s for s in scenes if (s[0] in want if want else s[2] is None)]
         stage_cuckoo(sel, backbone, args.cuckoo_evals, args.cuckoo_max_seconds, args.cuckoo_variant, args.cuckoo_optimizer)
+    if args.stage in ("all", "rescore"):
+        rescore_cuckoo(backbone)
     out = report()
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "fit.json").write_text(json.dumps(out, indent=1) + "\n")

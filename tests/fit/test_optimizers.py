@@ -45,7 +45,7 @@ def test_starts_are_used():
 def test_time_budget():
     ev = Evaluator(FunctionProblem(sphere, 4), max_seconds=0.3)
     make_optimizer("cmaes").run(ev, np.random.default_rng(0))
-    assert 0.3 <= ev.seconds < 1.5
+    assert 0.25 <= ev.seconds < 1.5  # a batch that would overrun by more than half is not started
 
 
 def test_unknown():

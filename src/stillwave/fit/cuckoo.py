@@ -179,7 +179,7 @@ class CuckooSearch:
                     rnd = self._random_eggs(rng, ev.dim)
                     cand = np.concatenate([lev, mut, rnd])
                     frames_prev = pending[0].result() if pending else None
-                    ev.check()
+                    ev.check(len(cand))
                     fut = pool.submit(ev.render, cand)
                     if pending is not None:
                         self._update(ev, nests, fit, frames_prev, pending[1:], n)

@@ -45,11 +45,16 @@ class EnergyVariant:
     march_steps: int = 32
 
 
+#: All variants but ``full256`` share the FFT grid (128), hence the wave realisation: with another
+#: grid the same seed gives other waves, and a search tuned to one realisation does not transfer
+#: (measured: Spearman with the full energy 0.865 for a 128-grid cheap energy against a 256-grid
+#: full one, 0.986 against a 128-grid full one; docs/FIT.md).
 VARIANTS: dict[str, EnergyVariant] = {
-    "full": EnergyVariant("full", 256, 256, 5, None),
+    "full": EnergyVariant("full", 256, 128, 5, None),
     "cheap": EnergyVariant("cheap", 128, 128, 5, 64),
     "cheap128": EnergyVariant("cheap128", 128, 128, 3, 128),
     "tiny": EnergyVariant("tiny", 64, 128, 5, 64, march_steps=16),
+    "full256": EnergyVariant("full256", 256, 256, 5, None),
 }
 
 

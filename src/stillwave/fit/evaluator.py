@@ -84,6 +84,7 @@ class Evaluator:
         self.evals = evals_offset
         self._evals0 = evals_offset
         self._t0 = time.perf_counter() - seconds_offset
+        self._run_t0 = seconds_offset  #: this run's start on the clock above
         self.best_x: np.ndarray | None = None
         self.best_f = float("inf")
         self.iteration = 0
@@ -109,9 +110,16 @@ class Evaluator:
             f = max(f, self.seconds / self.max_seconds)
         return min(f, 1.0)
 
-    def check(self) -> None:
+    def check(self, n: int = 0) -> None:
+        """Raise BudgetExhausted if the budget is spent, or if a batch of ``n`` more evaluations
+        would, at the rate seen so far, run past the time budget by more than half a batch."""
         if self.exhausted:
             raise BudgetExhausted
+        done = self.evals - self._evals0
+        if n and self.max_seconds is not None and done >= 8:
+            per_eval = (self.seconds - self._run_t0) / done
+            if self.seconds + 0.5 * n * per_eval > self.max_seconds:
+                raise BudgetExhausted
 
     # --- evaluation ----------------------------------------------------------------------
     def render(self, x: np.ndarray) -> Any:
@@ -135,8 +143,8 @@ class Evaluator:
 
     def evaluate(self, x: np.ndarray) -> np.ndarray:
         """(n, dim) -> (n,) energies. Raises BudgetExhausted before a batch if the budget is spent."""
-        self.check()
         x = np.clip(np.asarray(x, dtype=np.float64).reshape(-1, self.dim), 0.0, 1.0)
+        self.check(len(x))
         if hasattr(self.problem, "evaluate"):  # a problem that overlaps its own rendering and scoring
             return self._record(x, self.problem.evaluate(x))
         return self.score(self.render(x), x)
