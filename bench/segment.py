@@ -4,7 +4,8 @@
 
 - iou_synthetic: mean IoU (mask >= 128 vs label) of the full pipeline on held-out synthetic
   composites: rendered by stillwave.render under sky/shore photos that no training
-  composite used (the training script's held-out split, same seeds).
+  composite used (the training script's held-out split, same seeds); where the sky photo
+  shows water of its own (original model, P >= 0.1) the pixels are ignored, as in training.
 - iou_photos: mean IoU on the development photos with hand-drawn masks (bench/segment_masks.json;
   the photos themselves stay in ../shared/photos and are held out of training).
 - the same two numbers for the original ADE20K model (water + sea), where ../shared has it.
@@ -36,24 +37,40 @@ PHOTOS = SHARED / "photos"
 
 
 def iou(pred: np.ndarray, gt: np.ndarray) -> float:
-    p, g = pred >= 128, gt > 0
+    """IoU of mask >= 128 against the label (1 water, 0 not; 255 = ignored)."""
+    valid = gt != 255
+    p, g = (pred >= 128) & valid, (gt == 1) & valid
     u = (p | g).sum()
     return float((p & g).sum() / u) if u else 1.0
 
 
-def heldout_composites(n: int):
+def heldout_composites(n: int, held_names: list[str] | None):
+    """The training script's held-out composites: same sky/shore photos (recorded with the
+    weights: photos held out of training in which the original model sees no water), same seeds."""
     from stillwave.segment.data import load_small, make_composite, registry_photos, shared_photos
 
     pool = shared_photos(PHOTOS) + registry_photos()
-    held = pool[::7]  # the training script's held-out sky/shore photos
+    if held_names is None:
+        held = pool[::7]
+    else:
+        by_name = {str(p): p for p in pool}
+        by_name.update({str(p.resolve()): p for p in pool})
+        held = [by_name.get(h) or Path(h) for h in held_names]
+        held = [p for p in held if p.is_file()]
     if not held:
         return
+    from stillwave.segment.train import teacher_maps
+
+    if not TFLITE.is_file():
+        return
+    water = teacher_maps(Path(os.environ.get("STILLWAVE_SEGMENT_CACHE", "/tmp/stillwave-segment-bench")), TFLITE, held)
     skies = [load_small(p, 768) for p in held]
     for i in range(n):
         rng = np.random.default_rng([1000, i])  # train.py: seed + 1000 for the held-out split
-        sky = skies[int(rng.integers(len(skies)))]
+        k = int(rng.integers(len(skies)))
         obj = skies[int(rng.integers(len(skies)))]
-        yield make_composite(sky, rng, 384, objects=obj)
+        # The sky photo's own water (original model) is ignored, as in training.
+        yield make_composite(skies[k], rng, 384, objects=obj, sky_water=water[str(held[k])])
 
 
 def hand_masks():
@@ -159,11 +176,11 @@ def main() -> int:
     from stillwave.segment.build import WATER_RECORD, build_water, build_water_from_tflite
 
     t0 = time.time()
-    comps = list(heldout_composites(a.n_synthetic))
+    rec = json.loads(WATER_RECORD.read_text()) if WATER_RECORD.is_file() else {}
+    comps = list(heldout_composites(a.n_synthetic, rec.get("heldout_sky_photos")))
     photos = list(hand_masks())
     res: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
                              "loadavg_start": os.getloadavg()[0]}}
-    rec = json.loads(WATER_RECORD.read_text()) if WATER_RECORD.is_file() else {}
     res["weights"] = {"sha256": rec.get("sha256"), "steps": rec.get("steps"), "git_commit": rec.get("git_commit")}
     ours = score(build_water(), comps, photos)
     res["iou_synthetic"] = float(np.mean(ours["synthetic"])) if comps else None

@@ -139,9 +139,11 @@ def _shoreline(rng: np.random.Generator, w: int, top: float, bottom: float, h: i
 
 
 def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *, objects: np.ndarray | None = None,
-                   settings=None) -> tuple[np.ndarray, np.ndarray]:
-    """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore.
-    -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not)."""
+                   sky_water: np.ndarray | None = None, settings=None) -> tuple[np.ndarray, np.ndarray]:
+    """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore;
+    sky_water: (h, w) uint8, the original model's water probability (255 = 1) on it: the
+    photo's own water, where it shows above the new shoreline, is labelled IGNORE (not "dry").
+    -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not, IGNORE)."""
     from ..render import RenderSettings, SceneImages, render_frame
 
     H = W = size
@@ -150,8 +152,10 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     s = rng.uniform(0.45, 1.0) * min(h, w)
     cy, cx = rng.uniform(0, h - s), rng.uniform(0, w - s)
     crop = sky[int(cy) : int(cy + s), int(cx) : int(cx + s)]
+    wcrop = sky_water[int(cy) : int(cy + s), int(cx) : int(cx + s)] if sky_water is not None else None
     if rng.random() < 0.5:
         crop = crop[:, ::-1]
+        wcrop = wcrop[:, ::-1] if wcrop is not None else None
     frame = cv2.resize(np.ascontiguousarray(crop), (W, H), interpolation=cv2.INTER_AREA)
 
     # Camera first: the shoreline must lie below its horizon, or the renderer draws no water.
@@ -178,6 +182,10 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     label = (mask >= 128).astype(np.uint8)
     if objects is not None and rng.random() < 0.35:
         img, label = _paste_objects(img, label, objects, rng)
+    if wcrop is not None:
+        wf = cv2.resize(np.ascontiguousarray(wcrop), (W, H), interpolation=cv2.INTER_LINEAR)
+        wet = (wf >= 26) & (mask < 128)  # P(water) >= 0.1 under the original model, above the shoreline
+        label[(cv2.dilate(wet.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & (mask < 128)] = IGNORE
     return np.ascontiguousarray(img), label
 
 

@@ -62,8 +62,35 @@ def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 10
     return done
 
 
+def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 768) -> dict[str, np.ndarray]:
+    """The original model's water probability (uint8, 255 = 1) on each photo as
+    data.load_small(p, longest) loads it; cached. Composites use it to ignore a sky photo's
+    own water instead of calling it dry."""
+    from .build import build_water_from_tflite
+    from .data import load_small
+    from .infer import NetPredictor, PatchSettings, water_probability
+
+    d = cache / f"teacher{longest}"
+    d.mkdir(parents=True, exist_ok=True)
+    teacher, out = None, {}
+    for p in photos:
+        import hashlib
+
+        f = d / (hashlib.sha1(str(p).encode()).hexdigest()[:16] + ".npy")
+        if not f.exists():
+            if teacher is None:
+                teacher = NetPredictor(build_water_from_tflite(tflite))
+            m = water_probability(load_small(p, longest), teacher, settings=PatchSettings(max_edge=longest)).mask
+            tmp = f.with_suffix(".tmp.npy")
+            np.save(tmp, m)
+            os.replace(tmp, f)
+        out[str(p)] = np.load(f)
+    return out
+
+
 # --- stage 2: composites ---------------------------------------------------------------------
-def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size: int, seed: int) -> list[Path]:
+def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size: int, seed: int,
+                    water: dict[str, np.ndarray]) -> list[Path]:
     from .data import load_small, make_composite
 
     out_dir = cache / f"synth_{split}"
@@ -77,9 +104,9 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
             if skies is None:
                 skies = [load_small(p, 768) for p in photos]
             rng = np.random.default_rng([seed, i])
-            sky = skies[int(rng.integers(len(skies)))]
+            k = int(rng.integers(len(skies)))
             obj = skies[int(rng.integers(len(skies)))]
-            img, lab = make_composite(sky, rng, size, objects=obj)
+            img, lab = make_composite(skies[k], rng, size, objects=obj, sky_water=water[str(photos[k])])
             _save_npz(f, image=img, label=lab)
             if i % 50 == 0:
                 _log(f"composite {split} {i}/{n} ({time.time() - t0:.0f} s)")
@@ -269,20 +296,23 @@ def main(argv: list[str] | None = None) -> int:
     reg = registry_photos()
     # Sky/shore sources: held-out composites use photos no training composite uses.
     pool = shared + reg
-    held_src = pool[::7]
-    train_src = [p for p in pool if p not in held_src]
+    held_all = pool[::7]
+    train_src = [p for p in pool if p not in held_all]
+    held_src, syn_src = held_all, train_src
     if a.stage == "pseudo":
         make_pseudo(a.cache, a.tflite, train_src)
         return 0
     if a.stage in ("all", "data", "train"):
         real = make_pseudo(a.cache, a.tflite, train_src)
-        synth = make_composites(a.cache, "train", a.synthetic, train_src, size=a.size, seed=a.seed)
-        make_composites(a.cache, "heldout", a.heldout, held_src, size=a.size, seed=a.seed + 1000)
+        water = teacher_maps(a.cache, a.tflite, pool)
+        synth = make_composites(a.cache, "train", a.synthetic, syn_src, size=a.size, seed=a.seed, water=water)
+        make_composites(a.cache, "heldout", a.heldout, held_src, size=a.size, seed=a.seed + 1000, water=water)
     if a.stage in ("all", "train"):
         train(a.cache, a.tflite, real, synth, minutes=a.minutes, max_steps=a.max_steps, batch=a.batch, crop=a.crop,
               lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed)
     if a.stage in ("all", "export", "train"):
-        export(a.cache, a.out, argv, {"real_photos": len(train_src), "heldout_sky_photos": [p.name for p in held_src], "synthetic": a.synthetic, "crop": a.crop,
+        export(a.cache, a.out, argv, {"real_photos": len(train_src), "composite_sky_photos": len(syn_src),
+                                      "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic, "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
                                       "threads": 1, "commit": start_commit})
     return 0
