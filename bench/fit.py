@@ -211,6 +211,7 @@ def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None)
             entry["energy_true_params_terms"] = [float(t.dists[0]), float(t.hist[0])]
         start = Params()
         entry["energy_start"] = float(full([start]).energy[0])
+        cheap.render_solved([start])  # warm-up: numba compiles (or loads) its kernels once per process
         for opt in optimizers:
             if only_default_on is not None and name not in only_default_on and opt != DEFAULT_OPTIMIZER:
                 continue
@@ -241,6 +242,7 @@ def stage_cuckoo(scenes, backbone, evals: int, max_seconds: float, variant: str,
     for name, im, truth in scenes:
         cheap = Energy(im, variant, backbone=backbone)
         full = Energy(im, "full", backbone=backbone)
+        cheap([Params()])  # warm-up (numba)
         t0 = time.perf_counter()
         r = estimate_params(im, FitConfig(optimizer=optimizer, budget_seconds=max_seconds, max_evals=evals, seed=0,
                                           colors="search", variant=variant), start=Params(),

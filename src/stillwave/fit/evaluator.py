@@ -84,7 +84,7 @@ class Evaluator:
         self.evals = evals_offset
         self._evals0 = evals_offset
         self._t0 = time.perf_counter() - seconds_offset
-        self._run_t0 = seconds_offset  #: this run's start on the clock above
+        self._per_eval: float | None = None  #: seconds per evaluation in the latest batch
         self.best_x: np.ndarray | None = None
         self.best_f = float("inf")
         self.iteration = 0
@@ -115,10 +115,9 @@ class Evaluator:
         would, at the rate seen so far, run past the time budget by more than half a batch."""
         if self.exhausted:
             raise BudgetExhausted
-        done = self.evals - self._evals0
-        if n and self.max_seconds is not None and done >= 8:
-            per_eval = (self.seconds - self._run_t0) / done
-            if self.seconds + 0.5 * n * per_eval > self.max_seconds:
+        # the rate of the latest batch, not the mean: the first batch may include JIT compilation
+        if n and self.max_seconds is not None and self._per_eval is not None:
+            if self.seconds + 0.5 * n * self._per_eval > self.max_seconds:
                 raise BudgetExhausted
 
     # --- evaluation ----------------------------------------------------------------------
@@ -145,9 +144,14 @@ class Evaluator:
         """(n, dim) -> (n,) energies. Raises BudgetExhausted before a batch if the budget is spent."""
         x = np.clip(np.asarray(x, dtype=np.float64).reshape(-1, self.dim), 0.0, 1.0)
         self.check(len(x))
+        t = time.perf_counter()
         if hasattr(self.problem, "evaluate"):  # a problem that overlaps its own rendering and scoring
-            return self._record(x, self.problem.evaluate(x))
-        return self.score(self.render(x), x)
+            f = self._record(x, self.problem.evaluate(x))
+        else:
+            f = self.score(self.render(x), x)
+        if len(x):
+            self._per_eval = (time.perf_counter() - t) / len(x)
+        return f
 
     def end_iteration(self, **extra: Any) -> IterationLog:
         self.iteration += 1
