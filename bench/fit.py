@@ -237,15 +237,17 @@ def stage_cuckoo(scenes, backbone, evals: int, max_seconds: float, variant: str,
     from stillwave.fit.energy import Energy
     from stillwave.fit.search import FitConfig, estimate_params
 
-    res = _load("cuckoo") or {"runs": {}}
-    res.update(evals_target=evals, variant=variant, optimizer=optimizer, colors="search (all 22 numbers, as the paper)")
     for name, im, truth in scenes:
+        res = {"runs": {}}
+        res.update(evals_target=evals, variant=variant, optimizer=optimizer, colors="search (all 22 numbers, as the paper)",
+                   termination="none (run to the evaluation target)")
         cheap = Energy(im, variant, backbone=backbone)
         full = Energy(im, "full", backbone=backbone)
         cheap([Params()])  # warm-up (numba)
         t0 = time.perf_counter()
         r = estimate_params(im, FitConfig(optimizer=optimizer, budget_seconds=max_seconds, max_evals=evals, seed=0,
-                                          colors="search", variant=variant), start=Params(),
+                                          colors="search", variant=variant,
+                                          optimizer_options={"termination": "none"}), start=Params(),
                             backbone=backbone, energies=(cheap, full), t_start=t0)
         run = {"energy": r.energy, "search_energy": r.search_energy, "evals": r.evals, "seconds": round(r.seconds, 1),
                "iterations": len(r.history), "terminated": r.terminated, "reached_target": r.evals >= evals,
@@ -254,8 +256,15 @@ def stage_cuckoo(scenes, backbone, evals: int, max_seconds: float, variant: str,
             run["param_error"] = param_error(r.params, truth)
         res["runs"][name] = run
         print(f"[cuckoo] {name}: energy {r.energy:.4f} after {r.evals} evals, {r.seconds:.0f} s", file=sys.stderr, flush=True)
-        _save("cuckoo", res)
+        _save(f"cuckoo-{name}", res)
     return res
+
+
+def _load_cuckoo() -> dict:
+    runs = {}
+    for f in sorted(RESULTS.glob("fit_cuckoo-*.json")):
+        runs.update(json.loads(f.read_text()).get("runs", {}))
+    return {"runs": runs}
 
 
 # --- report -------------------------------------------------------------------------------
@@ -263,12 +272,14 @@ def rescore_cuckoo(backbone) -> None:
     """Score the cuckoo runs' results with the current ``full`` energy (kept as energy_rescored)."""
     from stillwave.fit.energy import VARIANTS, Energy
 
-    c = _load("cuckoo")
-    if not c:
+    files = sorted(RESULTS.glob("fit_cuckoo-*.json"))
+    if not files:
         return
     scenes = {n: im for n, im, _ in synthetic_scenes() + real_scenes()}
     key = repr(VARIANTS["full"])
-    for name, run in c.get("runs", {}).items():
+    for f in files:
+      c = json.loads(f.read_text())
+      for name, run in c.get("runs", {}).items():
         if run.get("rescored_with") == key or name not in scenes:
             continue
         e = Energy(scenes[name], "full", backbone=backbone)
@@ -276,13 +287,13 @@ def rescore_cuckoo(backbone) -> None:
         run["energy"] = float(e([Params.from_dict(run["params"])]).energy[0])
         run["rescored_with"] = key
         print(f"[cuckoo] {name}: rescored {run['energy_as_run']:.4f} -> {run['energy']:.4f}", file=sys.stderr, flush=True)
-    _save("cuckoo", c)
+      _save(f.stem[len("fit_"):], c)
 
 
 def report() -> dict:
     from stillwave.fit.search import DEFAULT_OPTIMIZER
 
-    v, f, c = _load("variants"), _load("fit"), _load("cuckoo")
+    v, f, c = _load("variants"), _load("fit"), _load_cuckoo()
     out = {"bench": "fit", "default_optimizer": DEFAULT_OPTIMIZER, "machine": machine(),
            "evals_per_s": {k: x["solved_colors"] for k, x in v.get("evals_per_s", {}).items()},
            "evals_per_s_detail": v.get("evals_per_s", {}),

@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..params import GEOMETRY_NAMES, PARAM_NAMES, Params
+from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
 from .energy import DEFAULT_RIDGE, Energy
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import OPTIMIZERS, make_optimizer
@@ -45,7 +45,9 @@ class FitConfig:
     screen: int = 32  #: Sobol screening points for the multi-start (0: none)
     n_starts: int = 3
     rescore_top: int = 4  #: distinct best candidates rescored with the final energy
+    rescore_share: float = 0.0  #: budget fraction kept for that rescoring (at least 3 full evaluations' time)
     optimizer_options: dict = field(default_factory=dict)
+    polish: float = 0.0  #: budget fraction for polishing the best candidate's colours on fixed geometry (solve mode)
     torch_threads: int | None = 1  #: DISTS threads during the fit (1: rendering overlaps it on the other core)
 
     def __post_init__(self) -> None:
@@ -149,6 +151,47 @@ class GeometryProblem:
         return out
 
 
+class ColorPolishProblem:
+    """The 15 colour numbers of one candidate, its geometry (so its rendered components) fixed.
+
+    Shading is cheap once the components are known, so every evaluation costs one DISTS and one
+    histogram, not a render: the least-squares colours are refined on the energy itself.
+    """
+
+    def __init__(self, energy: Energy, params: Params):
+        from ..render import render_components
+
+        e = energy
+        s = e.variant.size
+        self.energy = energy
+        self.params = params
+        self.comp = render_components(e.images, params, e.time, size=(s, s), window=e.window, settings=e.settings)
+        self.idx = np.array([PARAM_NAMES.index(n) for n in COLOR_NAMES])
+        self.dim = len(self.idx)
+        self.best: tuple[float, Params] = (math.inf, params)
+
+    def to_params(self, x: np.ndarray) -> Params:
+        u = self.params.to_unit()
+        u[self.idx] = x
+        return Params.from_unit(u)
+
+    def to_unit(self) -> np.ndarray:
+        return self.params.to_unit()[self.idx]
+
+    def render(self, x: np.ndarray):
+        ps = [self.to_params(xi) for xi in x]
+        frames = np.stack([np.clip(np.rint(self.comp.shade(p) * 255.0), 0, 255).astype(np.uint8) for p in ps])
+        return frames, ps
+
+    def score(self, rendered) -> np.ndarray:
+        frames, ps = rendered
+        e = self.energy.score(frames).energy
+        i = int(np.argmin(e))
+        if e[i] < self.best[0]:
+            self.best = (float(e[i]), ps[i])
+        return e
+
+
 def pick_starts(x: np.ndarray, f: np.ndarray, n: int, dims: Sequence[int], min_dist: float = 0.2) -> np.ndarray:
     """Up to n of the best points, pairwise at least ``min_dist`` apart in ``dims`` (unit coords)."""
     chosen: list[int] = []
@@ -219,10 +262,15 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         ts = time.perf_counter()
         start_final = final([start], solve=False)
         t_full = time.perf_counter() - ts
-        reserve = 3 * t_full  # the final decision rescored as many candidates as time allows, at least one
+        # the final decision rescores as many candidates as time allows, at least one
+        reserve = max(3 * t_full, config.rescore_share * (config.budget_seconds or 0.0))
     search_seconds = None
     if config.budget_seconds is not None:
         search_seconds = max(1.0, config.budget_seconds - (time.perf_counter() - t0) - reserve)
+    polish_seconds = 0.0
+    if config.colors == "solve" and config.polish > 0 and search_seconds is not None:
+        polish_seconds = config.polish * search_seconds
+        search_seconds -= polish_seconds
     # (the Evaluator's clock continues a resumed fit's seconds; its budget is this run's)
 
     setup = time.perf_counter() - t0
@@ -269,6 +317,29 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         pass
     except KeyboardInterrupt:
         interrupted = True
+    polished: list[Params] = []
+    if not interrupted and problem.best and (polish_seconds > 0 or (config.polish > 0 and config.colors == "solve"
+                                                                    and config.budget_seconds is None)):
+        # refine the colours of the best candidate on the energy itself, its geometry fixed
+        pp = ColorPolishProblem(cheap, problem.best[0][2])
+        pev = Evaluator(pp, max_seconds=None if config.budget_seconds is None else ev.seconds + polish_seconds,
+                        max_evals=None if config.budget_seconds is not None else 200,
+                        evals_offset=ev.evals, seconds_offset=ev.seconds, on_iteration=on_iteration)
+        pp_best0 = problem.best[0][0]
+        pev.best_f, pev.iteration = pp_best0, ev.iteration  # the log continues the search's
+        try:
+            from .optimizers import CMAES
+
+            CMAES(sigma0=0.05, popsize=12, starts=pp.to_unit()[None]).run(pev, rng)
+        except KeyboardInterrupt:
+            interrupted = True
+        ev.evals = pev.evals
+        ev.history.extend(pev.history)
+        if pp.best[0] < pp_best0:
+            polished.append(pp.best[1])
+            problem.best.insert(0, (pp.best[0], problem.to_unit(pp.best[1]), pp.best[1]))
+            if on_best:
+                on_best(pp.best[1], pp.best[0])
     search_time = time.perf_counter() - t0
 
     best_cheap = problem.best[0] if problem.best else (math.inf, None, start)
