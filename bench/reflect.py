@@ -92,6 +92,12 @@ def quality(args) -> dict:
     blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}
     best = min(blur, key=blur.get)
     res["l1_blur"], res["blur_sigma_px"] = blur[best], best
+    # A stronger reference than the issue asks for: the best blur times the one global gain
+    # (fitted on this very set) that scores best, i.e. undoing the water's average darkening.
+    xb = np.stack([cv2.GaussianBlur(t, (0, 0), best) for t in x])
+    gains = {g: water_l1(np.clip(xb * g, 0, 1), y, m) for g in np.round(np.arange(1.0, 6.01, 0.25), 2)}
+    g = min(gains, key=gains.get)
+    res["l1_blur_gain"], res["blur_gain"] = gains[g], float(g)
     # What a reduced working resolution costs: predict at 1/2 and 1/4 of the patch's resolution.
     res["l1_heldout_half_res"] = water_l1(_predict(net, x8, m, 2), y, m)
     res["l1_heldout_quarter_res"] = water_l1(_predict(net, x8, m, 4), y, m)

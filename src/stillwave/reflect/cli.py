@@ -20,7 +20,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description=(
             "Predict the reflection texture (what the water reflects, as if it were a flat mirror, "
             "dilated beyond the water) from the scene's photo and water mask: 224x224 patches with "
-            "80%% overlap, Gaussian-weighted stitching, Telea inpainting of the non-water region."
+            "80% overlap, Gaussian-weighted stitching, Telea inpainting of the non-water region."
         ),
     )
     p.add_argument("scene", type=Path, metavar="DIR", help="scene folder with a photo and mask.png")
