@@ -157,3 +157,17 @@ def test_golden_images(scene, regen_golden, name, params, t, spectrum):
             FAILURES / f"golden-{name}.png"
         )
     assert failing <= MAX_FAILING, f"{failing:.2%} of pixels differ from {path} (diff in {FAILURES})"
+
+
+def test_water_coverage_sees_the_horizon(make_synthetic_scene):
+    from stillwave.render import water_coverage
+
+    photo, mask, refl = make_synthetic_scene(128, 80, shore=0.66)
+    s = SceneImages.from_arrays(photo, mask, refl)
+    assert water_coverage(s, Params(angle=85.0, fov=60.0)) == 1.0
+    up = Params(angle=104.0, fov=48.0, height=40.0)  # horizon below the shoreline
+    cov = water_coverage(s, up)
+    assert 0.0 < cov < 1.0
+    c = render_components(s, up, 0.0, size=s.size, settings=RenderSettings(grid=32))
+    water = mask >= 128
+    assert abs(float((c.alpha[water] > 0).mean()) - cov) < 0.05

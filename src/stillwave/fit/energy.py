@@ -143,6 +143,12 @@ class Energy:
             out.append(q)
         return frames, out
 
+    def coverage(self, params: Params) -> float:
+        """Share of the crop's water that this candidate's camera shows as water (see render.water_coverage)."""
+        from ..render import water_coverage
+
+        return water_coverage(self.images, params, self.window)
+
     # --- scoring ---------------------------------------------------------------------------
     def score(self, frames: np.ndarray) -> EnergyTerms:
         d = self.dists(frames)

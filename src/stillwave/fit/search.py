@@ -75,6 +75,10 @@ class FitResult:
     interrupted: bool = False
 
 
+#: Energy added per unit of the water's share that the candidate's camera cannot show as water.
+COVERAGE_PENALTY = 4.0
+
+
 class GeometryProblem:
     """A :class:`~stillwave.fit.evaluator.Problem` over unit vectors of the geometry (or all 22)."""
 
@@ -117,6 +121,9 @@ class GeometryProblem:
     def score(self, rendered) -> np.ndarray:
         frames, ps, x = rendered
         e = self.energy.score(frames).energy
+        # a camera whose horizon cuts through the water leaves part of it as the untouched
+        # photo, which would score as a perfect match there: penalise the uncovered share
+        e = e + COVERAGE_PENALTY * np.array([1.0 - self.energy.coverage(p) for p in ps])
         for ei, xi, pi in zip(e, x, ps):
             if len(self.best) < self.keep or ei < self.best[-1][0]:
                 self.best.append((float(ei), xi.copy(), pi))
@@ -349,6 +356,9 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         # the start's full energy is known; rescore the best distinct candidates while time allows
         chosen = start
         e, d, h = (float(start_final.energy[0]), float(start_final.dists[0]), float(start_final.hist[0]))
+        # candidates are compared with the coverage penalty (see GeometryProblem.score); the
+        # energy reported is the metric's own
+        best_cmp = e + COVERAGE_PENALTY * (1.0 - final.coverage(start))
         deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
         for k, (_, _, cand) in enumerate(problem.distinct_best(config.rescore_top)):
             if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
@@ -356,7 +366,9 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
             ts = time.perf_counter()
             terms = final([cand], solve=False)
             t_full = time.perf_counter() - ts
-            if terms.energy[0] < e:
+            cmp = float(terms.energy[0]) + COVERAGE_PENALTY * (1.0 - final.coverage(cand))
+            if cmp < best_cmp:
+                best_cmp = cmp
                 chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
     elif final is None:
         t = cheap([chosen])

@@ -27,6 +27,7 @@ __all__ = [
     "render_frame",
     "render_batch",
     "render_components",
+    "water_coverage",
     "Camera",
     "SurfacePyramid",
 ]
@@ -267,3 +268,25 @@ def render_components(
     )
     c = comps[0]
     return Components(tex=c[..., 0:3], sh_basis=c[..., 3:7], fresnel=c[..., 7], alpha=c[..., 8], photo=c[..., 9:12])
+
+
+def water_coverage(images: SceneImages, params: Params, window: Sequence[float] = FULL_WINDOW) -> float:
+    """Fraction of the window's water pixels (mask >= 128) that this camera shows as water.
+
+    A pixel whose ray points above the horizon (or meets the water beyond MAX_DISTANCE) keeps the
+    photo; a search must not mistake that for a good match, so it penalises coverage below 1."""
+    from .kernel import MAX_DISTANCE
+
+    cam = Camera.from_params(params, images.aspect)
+    hgt, wid = images.mask.shape
+    x0, y0, x1, y1 = _window(window)
+    r0, r1 = int(np.floor(y0 * hgt)), max(int(np.ceil(y1 * hgt)), int(np.floor(y0 * hgt)) + 1)
+    c0, c1 = int(np.floor(x0 * wid)), max(int(np.ceil(x1 * wid)), int(np.floor(x0 * wid)) + 1)
+    per_row = (images.mask[r0:r1, c0:c1] >= 128).sum(axis=1)
+    total = per_row.sum()
+    if total == 0:
+        return 1.0
+    v = (np.arange(r0, r1) + 0.5) / hgt
+    d = cam.rays(np.full_like(v, 0.5), v)
+    seen = (d[:, 1] < -1e-4) & (cam.height / np.maximum(-d[:, 1], 1e-12) <= MAX_DISTANCE)
+    return float(per_row[seen].sum() / total)
