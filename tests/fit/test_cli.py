@@ -29,7 +29,7 @@ def test_energy_command(scene_dir, tmp_path, capsys):
 
 
 def test_fit_writes_everything(scene_dir, capsys):
-    rc = main(["fit", str(scene_dir), "--budget-seconds", "12", "--quiet", "--seed", "1"])
+    rc = main(["fit", str(scene_dir), "--budget-seconds", "20", "--quiet", "--seed", "1"])
     assert rc == 0
     for f in ("fit.jsonl", "fit.png", "best.png", "fit_state.json"):
         assert (scene_dir / f).is_file(), f
@@ -38,7 +38,9 @@ def test_fit_writes_everything(scene_dir, capsys):
     assert all(b["best_energy"] <= a["best_energy"] for a, b in zip(lines, lines[1:]))
     sc = Scene.open(scene_dir)
     fit = sc.meta["fit"]
-    assert fit["optimizer"] == "cmaes" and fit["energy_variant"] == "full" and "HED" in fit["metric"]
+    from stillwave.fit.search import DEFAULT_OPTIMIZER
+
+    assert fit["optimizer"] == DEFAULT_OPTIMIZER and fit["energy_variant"] == "full" and "HED" in fit["metric"]
     p = sc.params()[0]
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["energy"] == pytest.approx(fit["energy"])

@@ -24,8 +24,10 @@ from .optimizers import OPTIMIZERS, make_optimizer
 
 __all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts"]
 
-#: Chosen by measurement (bench/fit.py, docs/FIT.md).
-DEFAULT_OPTIMIZER = "cmaes"
+#: Chosen by measurement (bench/fit.py, docs/FIT.md): JADE had the best mean rank of the full
+#: energy after 60 s over the 8 benchmark scenes (1.6, against 1.9 for the cuckoo search on the
+#: same 8-number problem and 2.5 for CMA-ES).
+DEFAULT_OPTIMIZER = "de"
 _GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
 #: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
 _AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
