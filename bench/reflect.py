@@ -10,9 +10,9 @@ taken as the texture (identity), and for the input blurred with the Gaussian tha
 at a reduced resolution). When DATA has no held-out shards, a held-out set is rendered first
 (seeded, into a temporary folder).
 
-Speed: a child process per size runs predict_reflection with the default settings on a
-4032×3024 photo with ~45% water (a warm-up on a small photo first), reporting the median and
-spread of --repeat runs and its peak resident memory. Prints one JSON object as its last line.
+Speed: a child process per size (OMP_WAIT_POLICY=PASSIVE unless set) runs predict_reflection
+with the default settings on a 4032×3024 photo with ~44% water (a warm-up on a small photo
+first), reporting the median and spread of --repeat runs and its peak resident memory (VmHWM). Prints one JSON object as its last line.
 """
 
 from __future__ import annotations
@@ -87,7 +87,8 @@ def quality(args) -> dict:
     x = x8.astype(np.float32) / 255.0
     net = load_net(args.weights)
     res = {"heldout_pairs": int(len(x8)), "heldout_source": where}
-    res["l1_heldout"] = water_l1(_predict(net, x8, m), y, m)
+    p_full = _predict(net, x8, m)
+    res["l1_heldout"] = water_l1(p_full, y, m)
     res["l1_identity"] = water_l1(x, y, m)
     blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}
     best = min(blur, key=blur.get)
@@ -99,12 +100,28 @@ def quality(args) -> dict:
     g = min(gains, key=gains.get)
     res["l1_blur_gain"], res["blur_gain"] = gains[g], float(g)
     # What a reduced working resolution costs: predict at 1/2 and 1/4 of the patch's resolution.
-    res["l1_heldout_half_res"] = water_l1(_predict(net, x8, m, 2), y, m)
-    res["l1_heldout_quarter_res"] = water_l1(_predict(net, x8, m, 4), y, m)
+    p_half, p_quarter = _predict(net, x8, m, 2), _predict(net, x8, m, 4)
+    res["l1_heldout_half_res"] = water_l1(p_half, y, m)
+    res["l1_heldout_quarter_res"] = water_l1(p_quarter, y, m)
+    # The plain L1 is dominated by colour, which the water hides (a per-channel gain); the
+    # same L1 after each patch's best per-channel affine colour map measures structure, i.e.
+    # what a reduced resolution actually loses.
+    for name, p in (("heldout", p_full), ("heldout_half_res", p_half), ("heldout_quarter_res", p_quarter), ("identity", x)):
+        res[f"l1_affine_{name}"] = water_l1(np.stack([_affine_fit(a, b, mm >= 0.5) for a, b, mm in zip(p, y, m)]), y, m)
     down_up = lambda f: np.stack([cv2.resize(cv2.resize(t, (224 // f, 224 // f), interpolation=cv2.INTER_AREA), (224, 224)) for t in y])  # noqa: E731
     res["l1_target_down_up_half"] = water_l1(down_up(2), y, m)
     res["l1_target_down_up_quarter"] = water_l1(down_up(4), y, m)
     return {k: (round(v, 5) if isinstance(v, float) else v) for k, v in res.items()}
+
+
+def _affine_fit(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(H, W, 3) a mapped onto b by the least-squares gain and offset of each channel on w."""
+    out = np.empty_like(a)
+    for c in range(3):
+        A = np.stack([a[..., c][w], np.ones(int(w.sum()))], 1)
+        k, *_ = np.linalg.lstsq(A, b[..., c][w], rcond=None)
+        out[..., c] = a[..., c] * k[0] + k[1]
+    return out
 
 
 def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
@@ -129,6 +146,18 @@ def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
     return img, mask
 
 
+def _peak_rss_mb() -> float:
+    """This process's peak resident memory. VmHWM, not ru_maxrss: Linux carries ru_maxrss over
+    exec, so a child forked from a large parent would report the parent's peak."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def child(w: int, h: int, repeat: int, weights: str | None) -> None:
     import torch
 
@@ -145,13 +174,16 @@ def child(w: int, h: int, repeat: int, weights: str | None) -> None:
         tex = predict_reflection(img, mask, net)
         times.append(time.perf_counter() - t0)
     assert tex.shape == (h, w, 3)
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    rss = _peak_rss_mb()
     print(json.dumps({"times": times, "peak_rss_mb": rss, "threads": torch.get_num_threads(), "water_fraction": float((mask >= 128).mean())}))
 
 
 def speed(w: int, h: int, repeat: int, weights: str | None) -> dict:
     cmd = [sys.executable, __file__, "--child", f"{w}x{h}", "--repeat", str(repeat)] + (["--weights", str(weights)] if weights else [])
-    out = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    # Passive OpenMP waiting: on cores shared with other jobs, spinning threads burn the time
+    # the other thread needs (measured here: 2.5x the CPU time, 2.4x the wall time).
+    env = {**os.environ, "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY", "PASSIVE")}
+    out = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
     if out.returncode:
         raise SystemExit(f"speed child failed:\n{out.stderr[-3000:]}")
     r = json.loads(out.stdout.strip().splitlines()[-1])
