@@ -12,8 +12,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import torch
-
 from ..errors import InputError
 from .net import NetConfig, ReflectionUNet
 

@@ -21,13 +21,12 @@ import hashlib
 import io as _io
 import json
 import math
-import os
 import re
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Sequence
 
 import cv2
 import numpy as np
@@ -314,12 +313,12 @@ def sample_frame(rng: np.random.Generator, source_img: np.ndarray) -> Frame:
     ch = cw / aspect
     cx = rng.uniform(0, sw_ - cw)
     cy = rng.uniform(0, sh_ - ch)
-    M = np.array([[fw / cw, 0, -cx * fw / cw], [0, fh / ch, -cy * fh / ch]], np.float64)
-    interp = cv2.INTER_AREA if cw > fw else cv2.INTER_CUBIC
-    scene = cv2.warpAffine(source_img, M, (fw, fh), flags=interp, borderMode=cv2.BORDER_REFLECT) if interp == cv2.INTER_CUBIC else None
-    if scene is None:
+    if cw > fw:  # shrinking: area filter on the (integer) crop
         crop = source_img[int(cy) : int(cy + ch), int(cx) : int(cx + cw)]
         scene = cv2.resize(crop, (fw, fh), interpolation=cv2.INTER_AREA)
+    else:  # enlarging: cubic, sub-pixel exact
+        M = np.array([[fw / cw, 0, -cx * fw / cw], [0, fh / ch, -cy * fh / ch]], np.float64)
+        scene = cv2.warpAffine(source_img, M, (fw, fh), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT)
     if rng.random() < 0.5:
         scene = scene[:, ::-1]
     scene = np.ascontiguousarray(scene)
