@@ -119,7 +119,9 @@ class CuckooSearch:
         if self.x0 is not None:
             x0 = np.atleast_2d(np.asarray(self.x0, dtype=np.float64))[: self.n_nests]
             nests[: len(x0)] = np.clip(x0, 0, 1)
-        return nests, ev.evaluate(nests)
+        fit = ev.evaluate(nests)
+        ev.end_iteration(algorithm="cuckoo-init")  # a log line (and a saved best) before the first iteration
+        return nests, fit
 
     # --- updates ----------------------------------------------------------------------------
     @staticmethod

@@ -24,10 +24,10 @@ from .optimizers import OPTIMIZERS, make_optimizer
 
 __all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts"]
 
-#: Chosen by measurement (bench/fit.py, docs/FIT.md): JADE had the best mean rank of the full
-#: energy after 60 s over the 8 benchmark scenes (1.6, against 1.9 for the cuckoo search on the
-#: same 8-number problem and 2.5 for CMA-ES).
-DEFAULT_OPTIMIZER = "de"
+#: Chosen by measurement (bench/fit.py, docs/FIT.md): the paper's cuckoo search, run on the
+#: 8-number problem (colours solved by least squares), met 5 of the 8 targets in 60 s (JADE 3,
+#: CMA-ES 1); JADE's mean rank was slightly better (1.6 against 1.9), from one seed per scene.
+DEFAULT_OPTIMIZER = "cuckoo"
 _GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
 #: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
 _AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
