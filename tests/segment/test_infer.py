@@ -57,6 +57,21 @@ def test_only_changed_patches_are_segmented_again():
     assert all(t == 0 for t, _ in r.patches[2:])
 
 
+def test_min_changed_skips_patches_with_few_changed_pixels():
+    # Level 1 raises one small square above the threshold: with the paper's rule (1 pixel)
+    # the level-2 patches holding it are segmented again; with a larger minimum, none are.
+    def predict(batch):
+        out = np.zeros(batch.shape[:3], np.float32)
+        out[batch[..., 0] > 200] = 1.0
+        return out
+
+    photo = np.zeros((1600, 2400, 3), np.uint8)
+    photo[800:812, 1200:1212] = 255  # too small to survive at level 0, seen at level 1
+    lit = water_probability(photo, predict)
+    fast = water_probability(photo, predict, settings=PatchSettings(min_changed=400))
+    assert lit.patches[2][0] > 0 and fast.patches[2][0] == 0
+
+
 def test_maximum_over_levels_and_patches():
     # A model that sees water only at the coarsest level (patch mostly padding-free and
     # dark): the maximum keeps it at every finer level.

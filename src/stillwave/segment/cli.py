@@ -33,6 +33,9 @@ def register(subparsers) -> None:
     p.add_argument("--max-edge", type=int, default=4096, metavar="PX",
                    help="longest edge of the finest pyramid level (default 4096; smaller is faster)")
     p.add_argument("--batch", type=int, default=4, metavar="N", help="patches per network call (default 4)")
+    p.add_argument("--min-changed", type=int, default=1, metavar="PX",
+                   help="re-segment a patch only if at least PX of its pixels changed by more than 0.2 at the "
+                        "previous level (default 1, the paper's rule; larger is faster)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=run)
 
@@ -107,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--max-edge must be at least 512")
     if args.batch < 1:
         raise InputError("--batch must be at least 1")
+    if args.min_changed < 1:
+        raise InputError("--min-changed must be at least 1")
     scene = _open_or_create(args)
     photo = scene.photo()
     if args.mask:
@@ -117,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
 
         net = build_water(args.weights)
         t0 = time.perf_counter()
-        res = segment_water(photo, net=net, settings=PatchSettings(max_edge=args.max_edge, batch=args.batch),
+        res = segment_water(photo, net=net, settings=PatchSettings(max_edge=args.max_edge, batch=args.batch,
+                                                                   min_changed=args.min_changed),
                             progress=say)
         if not args.no_sheet:
             _write_sheet(scene, photo, res.mask)  # also when no water is found: a look shows why

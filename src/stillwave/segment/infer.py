@@ -42,6 +42,8 @@ class PatchSettings:
     """overlap between neighbouring patches (0.5 = a stride of half a patch)"""
     threshold: float = 0.2
     """a patch is segmented again where some pixel's probability changed by more than this"""
+    min_changed: int = 1
+    """a patch is segmented again if at least this many of its pixels changed (1: the paper's rule)"""
     max_edge: int = 4096
     """the finest level's longest edge is at most this (4K); the guided filter does the rest"""
     batch: int = 4
@@ -151,7 +153,7 @@ def water_probability(
             todo = []
             for y, x in grid:
                 y1, x1 = min(y + s.patch, lh), min(x + s.patch, lw)
-                if ii[y1, x1] - ii[y, x1] - ii[y1, x] + ii[y, x] > 0:
+                if ii[y1, x1] - ii[y, x1] - ii[y1, x] + ii[y, x] >= max(1, s.min_changed):
                     todo.append((y, x))
         new = base.copy()
         for b in range(0, len(todo), s.batch):
