@@ -4,10 +4,9 @@
   each restart); restarts begin at the given starting points first (multi-start), then at
   random points, so both sides of the wind/height ambiguity (paper §4) get their own run.
 * ``de``: JADE (Zhang & Sanderson 2009), differential evolution current-to-pbest/1/bin with
-  adaptive F and CR and an archive.
+  adaptive F and CR and an archive; the default (search.DEFAULT_OPTIMIZER), by measurement.
 * ``random``: uniform random search, the floor any search must beat.
-* ``cuckoo`` / ``cuckoo-pipelined``: the paper's search (cuckoo.py); ``cuckoo`` is the default
-  (search.DEFAULT_OPTIMIZER), by measurement.
+* ``cuckoo`` / ``cuckoo-pipelined``: the paper's search (cuckoo.py).
 
 All work on [0, 1]^d through an :class:`~stillwave.fit.evaluator.Evaluator` and are seeded.
 """

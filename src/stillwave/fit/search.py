@@ -24,10 +24,9 @@ from .optimizers import OPTIMIZERS, make_optimizer
 
 __all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts"]
 
-#: Chosen by measurement (bench/fit.py, docs/FIT.md): the paper's cuckoo search, run on the
-#: 8-number problem (colours solved by least squares), met 5 of the 8 targets in 60 s (JADE 3,
-#: CMA-ES 1); JADE's mean rank was slightly better (1.6 against 1.9), from one seed per scene.
-DEFAULT_OPTIMIZER = "cuckoo"
+#: Chosen by measurement (bench/fit.py, docs/FIT.md): JADE reached the lowest full energy in
+#: 60 s on most benchmark scenes, once the energy penalised cameras that leave water uncovered.
+DEFAULT_OPTIMIZER = "de"
 _GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
 #: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
 _AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
