@@ -16,7 +16,7 @@ import numpy as np
 
 from ..params import Params
 from .camera import Camera, boundary_map, water_distance
-from .kernel import FRESNEL_MODES, N_COMPONENTS, sample_backdrop, shade_frames
+from .kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, sample_backdrop, shade_frames
 from .ocean import SurfacePyramid, _fields_and_mips_batch, ocean_fields, packed_spectra_batch, pyramid_layout
 from .spectrum import SPECTRA
 
@@ -229,7 +229,8 @@ def render_batch(
     shade_frames(
         cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
         images.mask, images.boundary, images.water_dist, images.reflection, _backdrop(images, window, w, h),
-        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, out, dummy,
+        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, row_stride(len(params_list) * h),
+        out, dummy,
     )
     return out
 
@@ -264,7 +265,7 @@ def render_components(
     shade_frames(
         cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
         images.mask, images.boundary, images.water_dist, images.reflection, _backdrop(images, window, w, h),
-        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, dummy, comps,
+        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, row_stride(h), dummy, comps,
     )
     c = comps[0]
     return Components(tex=c[..., 0:3], sh_basis=c[..., 3:7], fresnel=c[..., 7], alpha=c[..., 8], photo=c[..., 9:12])

@@ -356,6 +356,7 @@ def shade_frames(
     fresnel_mode,
     lod_bias,
     mode,  # 0: write out_img, 1: write comps
+    row_stride,  # coprime with B * H (see row_stride())
     out_img,  # (B, H, W, 3) uint8
     comps,  # (B, H, W, N_COMPONENTS) float32
 ):
@@ -366,7 +367,11 @@ def shade_frames(
     wy0 = window[1]
     wdx = window[2] - window[0]
     wdy = window[3] - window[1]
-    for row in nb.prange(nb_frames * hh):
+    n_rows = nb_frames * hh
+    for k in nb.prange(n_rows):
+        # prange hands each thread a contiguous range of k; a stride coprime with the row count
+        # spreads every range over the whole image, so the threads share sky and water evenly
+        row = (k * row_stride) % n_rows
         fi = row // hh
         j = row - fi * hh
         cam = cams[fi]
@@ -471,3 +476,13 @@ def shade_frames(
                 comps[fi, j, i, 6] = b3
                 comps[fi, j, i, 7] = fr
                 comps[fi, j, i, 8] = alpha
+
+
+def row_stride(n_rows: int) -> int:
+    """A stride coprime with n_rows, near n_rows / golden ratio (rows visited evenly spread)."""
+    import math as _m
+
+    s = max(1, int(n_rows / 1.618033988749895))
+    while _m.gcd(s, n_rows) != 1:
+        s += 1
+    return s
