@@ -14,7 +14,6 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import json
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
@@ -225,7 +224,3 @@ def create_scene(
         scene.set_params(params, source=f"file:{params_path}")
     scene.save()
     return scene
-
-
-def copy_into(scene: Scene, src: Path, name: str) -> None:  # pragma: no cover - helper for stages
-    shutil.copyfile(src, scene.root / name)

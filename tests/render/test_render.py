@@ -126,11 +126,6 @@ def test_boundary_map_marks_the_footing():
     np.testing.assert_allclose(b[:3], 1 - 2 * 3 / 6)
 
 
-def _golden_case(name, scene, params, t, settings):
-    img = render_frame(scene, params, t, settings=settings)
-    return name, img
-
-
 @pytest.mark.parametrize(
     "name,params,t,spectrum",
     [

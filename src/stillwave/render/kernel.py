@@ -138,25 +138,21 @@ def _mask_at(mask, u, v):
     return mask[iy, ix], iy, ix
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
-def _rgb_bilinear(img, u, v):
-    h, w = img.shape[0], img.shape[1]
-    fx = u * w - 0.5
-    fy = v * h - 0.5
-    if fx < 0.0:
-        fx = 0.0
-    elif fx > w - 1:
-        fx = w - 1.0
-    if fy < 0.0:
-        fy = 0.0
-    elif fy > h - 1:
-        fy = h - 1.0
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
+def _bilinear_taps(h, w, u, v):
+    """Edge-clamped bilinear taps of an (h, w) image at normalised (u, v): x0, y0, x1, y1, tx, ty."""
+    fx = min(max(u * w - 0.5, 0.0), w - 1.0)
+    fy = min(max(v * h - 0.5, 0.0), h - 1.0)
     x0 = int(fx)
     y0 = int(fy)
     x1 = x0 + 1 if x0 + 1 < w else x0
     y1 = y0 + 1 if y0 + 1 < h else y0
-    tx = fx - x0
-    ty = fy - y0
+    return x0, y0, x1, y1, fx - x0, fy - y0
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=True)
+def _rgb_bilinear(img, u, v):
+    x0, y0, x1, y1, tx, ty = _bilinear_taps(img.shape[0], img.shape[1], u, v)
     w00 = (1.0 - tx) * (1.0 - ty) * (1.0 / 255.0)
     w10 = tx * (1.0 - ty) * (1.0 / 255.0)
     w01 = (1.0 - tx) * ty * (1.0 / 255.0)
@@ -169,23 +165,7 @@ def _rgb_bilinear(img, u, v):
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
 def _gray_bilinear(img, u, v):
-    h, w = img.shape
-    fx = u * w - 0.5
-    fy = v * h - 0.5
-    if fx < 0.0:
-        fx = 0.0
-    elif fx > w - 1:
-        fx = w - 1.0
-    if fy < 0.0:
-        fy = 0.0
-    elif fy > h - 1:
-        fy = h - 1.0
-    x0 = int(fx)
-    y0 = int(fy)
-    x1 = x0 + 1 if x0 + 1 < w else x0
-    y1 = y0 + 1 if y0 + 1 < h else y0
-    tx = fx - x0
-    ty = fy - y0
+    x0, y0, x1, y1, tx, ty = _bilinear_taps(img.shape[0], img.shape[1], u, v)
     top = img[y0, x0] * (1.0 - tx) + img[y0, x1] * tx
     bot = img[y1, x0] * (1.0 - tx) + img[y1, x1] * tx
     return (top * (1.0 - ty) + bot * ty) * (1.0 / 255.0)

@@ -25,6 +25,7 @@ from PIL import Image
 
 from ..errors import InputError
 from ..params import GEOMETRY_NAMES, PARAM_SPECS, Params, params_to_json
+from ..render import RenderSettings
 
 __all__ = ["ViewerSettings", "build_viewer_html", "build_viewer_from_scene", "param_specs_js", "viewer_data"]
 
@@ -54,21 +55,25 @@ GLSL_FILES = (
 )
 
 
+#: The offline renderer's defaults: the page's come from them, never declared twice.
+_RENDER = RenderSettings()
+
+
 @dataclass(frozen=True)
 class ViewerSettings:
     """The renderer settings the page uses; the same names and defaults as stillwave.render's."""
 
-    grid: int = 512
+    grid: int = _RENDER.grid
     """FFT grid per side (power of two, 16..1024)."""
-    spectrum: str = "elfouhaily"
+    spectrum: str = _RENDER.spectrum
     """'elfouhaily' or 'phillips'."""
-    seed: int = 0
+    seed: int = _RENDER.seed
     """wave phase seed."""
-    loop_seconds: float = 8.0
+    loop_seconds: float = _RENDER.loop_seconds
     """the animation's period T in seconds."""
-    march_steps: int = 32
+    march_steps: int = _RENDER.march_steps
     """steps of the reflection march (the full march and the precompute)."""
-    fresnel: str = "dielectric"
+    fresnel: str = _RENDER.fresnel
     """'dielectric' (exact, n = 1.333) or 'schlick' (F0 = 0.02)."""
     mode: str = "precomputed"
     """'precomputed' (supplemental optimisation) or 'full' (per-pixel march, the reference)."""
