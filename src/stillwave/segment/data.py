@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 __all__ = ["registry_photos", "shared_photos", "load_small", "random_params", "make_composite",
-           "pseudo_label", "IGNORE", "EVAL_PHOTOS"]
+           "pseudo_label", "augment_dry", "IGNORE", "EVAL_PHOTOS"]
 
 #: Label value for pixels that carry no supervision.
 IGNORE = 255
@@ -139,10 +139,13 @@ def _shoreline(rng: np.random.Generator, w: int, top: float, bottom: float, h: i
 
 
 def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *, objects: np.ndarray | None = None,
-                   sky_water: np.ndarray | None = None, settings=None) -> tuple[np.ndarray, np.ndarray]:
+                   sky_water: np.ndarray | None = None, settings=None, haze: float = 0.0,
+                   recolour: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore;
     sky_water: (h, w) uint8, the original model's water probability (255 = 1) on it: the
     photo's own water, where it shows above the new shoreline, is labelled IGNORE (not "dry").
+    haze / recolour: probabilities of the dry-land augmentations (`augment_dry`; 0: none,
+    and the random stream is then exactly the one without them).
     -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not, IGNORE)."""
     from ..render import RenderSettings, SceneImages, render_frame
 
@@ -157,6 +160,8 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
         crop = crop[:, ::-1]
         wcrop = wcrop[:, ::-1] if wcrop is not None else None
     frame = cv2.resize(np.ascontiguousarray(crop), (W, H), interpolation=cv2.INTER_AREA)
+    if haze > 0 or recolour > 0:
+        frame = augment_dry(frame, rng, haze=haze, recolour=recolour)
 
     # Camera first: the shoreline must lie below its horizon, or the renderer draws no water.
     from ..params import SPEC_BY_NAME
@@ -187,6 +192,31 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
         wet = (wf >= 26) & (mask < 128)  # P(water) >= 0.1 under the original model, above the shoreline
         label[(cv2.dilate(wet.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & (mask < 128)] = IGNORE
     return np.ascontiguousarray(img), label
+
+
+def augment_dry(frame: np.ndarray, rng: np.random.Generator, *, haze: float = 0.0, recolour: float = 0.0) -> np.ndarray:
+    """Make the sky/shore photo look more like water without being water, so the network
+    must use where a region is (below a shoreline, mirroring it), not only its colour:
+    - haze (with probability `haze`): atmospheric perspective, a blend towards a bluish grey
+      that is strongest at the top (distant hills fade into blue haze);
+    - recolour (with probability `recolour`): a hue rotation, saturation and brightness change
+      of the whole photo (blue or dark land, grey fields).
+    The reflection is made from the augmented photo, as a real lake would mirror it."""
+    f = frame.astype(np.float32)
+    H = f.shape[0]
+    if recolour > 0 and rng.random() < recolour:
+        hsv = cv2.cvtColor(np.clip(f, 0, 255).astype(np.uint8), cv2.COLOR_RGB2HSV).astype(np.float32)
+        hsv[..., 0] = (hsv[..., 0] + rng.uniform(0, 180)) % 180
+        hsv[..., 1] *= rng.uniform(0.3, 1.3)
+        hsv[..., 2] *= rng.uniform(0.45, 1.1)
+        f = cv2.cvtColor(np.clip(hsv, 0, 255).astype(np.uint8), cv2.COLOR_HSV2RGB).astype(np.float32)
+    if haze > 0 and rng.random() < haze:
+        c = np.array(colorsys.hsv_to_rgb(rng.uniform(0.52, 0.66), rng.uniform(0.05, 0.4), rng.uniform(0.5, 0.95)),
+                     np.float32) * 255.0
+        reach, amax, gamma = rng.uniform(0.4, 1.0), rng.uniform(0.3, 0.85), rng.uniform(0.5, 2.0)
+        a = amax * np.clip(1.0 - np.arange(H, dtype=np.float32) / (reach * H), 0.0, 1.0) ** gamma
+        f = f * (1.0 - a[:, None, None]) + c[None, None, :] * a[:, None, None]
+    return np.clip(f + 0.5, 0, 255).astype(np.uint8)
 
 
 def _paste_objects(img, label, src, rng):

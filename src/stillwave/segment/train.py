@@ -90,7 +90,7 @@ def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 7
 
 # --- stage 2: composites ---------------------------------------------------------------------
 def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size: int, seed: int,
-                    water: dict[str, np.ndarray]) -> list[Path]:
+                    water: dict[str, np.ndarray], haze: float = 0.0, recolour: float = 0.0) -> list[Path]:
     from .data import load_small, make_composite
 
     out_dir = cache / f"synth_{split}"
@@ -106,7 +106,8 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
             rng = np.random.default_rng([seed, i])
             k = int(rng.integers(len(skies)))
             obj = skies[int(rng.integers(len(skies)))]
-            img, lab = make_composite(skies[k], rng, size, objects=obj, sky_water=water[str(photos[k])])
+            img, lab = make_composite(skies[k], rng, size, objects=obj, sky_water=water[str(photos[k])], haze=haze,
+                                      recolour=recolour)
             _save_npz(f, image=img, label=lab)
             if i % 50 == 0:
                 _log(f"composite {split} {i}/{n} ({time.time() - t0:.0f} s)")
@@ -162,7 +163,7 @@ def _loss(net, x, y):
 
 
 def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, minutes: float, max_steps: int,
-          batch: int, crop: int, lr: float, freeze_blocks: int, seed: int) -> Path:
+          batch: int, crop: int, lr: float, freeze_blocks: int, seed: int, restart: bool = False) -> Path:
     import torch
 
     from .build import build_water_from_tflite
@@ -178,13 +179,19 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
             p.requires_grad_(False)
     params = [p for p in net.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=lr, weight_decay=1e-4)
-    step, rng_state = 0, None
+    step, rng_state, st = 0, None, {}
     if ckpt.exists():
         st = torch.load(ckpt, weights_only=False)  # our own file, written below
         net.load_state_dict(st["net"])
         opt.load_state_dict(st["opt"])
         step, rng_state = st["step"], st["rng"]
         _log(f"resumed from {ckpt} at step {step}")
+    # --restart: a new cosine cycle from the resumed step to max_steps (a warm restart of a
+    # finished run); the start is kept in the checkpoint, so resuming a restarted run continues it.
+    cycle0 = st.get("cycle0", 0)
+    if restart and step > 0 and st.get("cycle_end") != max_steps:
+        cycle0 = step
+        _log(f"warm restart: cosine from step {step} to {max_steps}")
     rng = np.random.default_rng(seed)
     if rng_state is not None:
         rng.bit_generator.state = rng_state
@@ -198,13 +205,15 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
 
     def save():
         tmp = ckpt.with_suffix(".tmp")
-        torch.save({"net": net.state_dict(), "opt": opt.state_dict(), "step": step, "rng": rng.bit_generator.state}, tmp)
+        torch.save({"net": net.state_dict(), "opt": opt.state_dict(), "step": step, "rng": rng.bit_generator.state,
+                    "cycle0": cycle0, "cycle_end": max_steps}, tmp)
         os.replace(tmp, ckpt)
 
     while step < max_steps and time.time() < t_end:
         # Cosine decay over max_steps, so a resumed or longer run continues the same schedule.
         for g in opt.param_groups:
-            g["lr"] = lr * (0.1 + 0.9 * 0.5 * (1 + np.cos(np.pi * min(step / max_steps, 1.0))))
+            u = min((step - cycle0) / max(1, max_steps - cycle0), 1.0)
+            g["lr"] = lr * (0.1 + 0.9 * 0.5 * (1 + np.cos(np.pi * u)))
         src = s_syn if step % 2 == 0 else s_real
         x, y = src.batch(batch)
         loss = _loss(net, x, y)
@@ -284,6 +293,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lr", type=float, default=2e-4)
     ap.add_argument("--freeze-blocks", type=int, default=4, help="backbone blocks kept frozen (after the stem)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--augmented", type=int, default=0,
+                    help="extra training composites with hazy / recoloured dry land (data.augment_dry)")
+    ap.add_argument("--haze", type=float, default=0.6, help="share of the --augmented composites with haze")
+    ap.add_argument("--recolour", type=float, default=0.4, help="share of the --augmented composites recoloured")
+    ap.add_argument("--restart", action="store_true",
+                    help="resuming a checkpoint: start a new cosine cycle from its step to --max-steps")
     ap.add_argument("--stage", choices=["all", "pseudo", "data", "train", "export"], default="all")
     ap.add_argument("--out", type=Path, default=REPO / "src" / "stillwave" / "weights" / "segment_water.safetensors")
     a = ap.parse_args(argv)
@@ -307,12 +322,16 @@ def main(argv: list[str] | None = None) -> int:
         water = teacher_maps(a.cache, a.tflite, pool)
         synth = make_composites(a.cache, "train", a.synthetic, syn_src, size=a.size, seed=a.seed, water=water)
         make_composites(a.cache, "heldout", a.heldout, held_src, size=a.size, seed=a.seed + 1000, water=water)
+        if a.augmented:
+            synth += make_composites(a.cache, "augmented", a.augmented, syn_src, size=a.size, seed=a.seed + 2000,
+                                     water=water, haze=a.haze, recolour=a.recolour)
     if a.stage in ("all", "train"):
         train(a.cache, a.tflite, real, synth, minutes=a.minutes, max_steps=a.max_steps, batch=a.batch, crop=a.crop,
-              lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed)
+              lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed, restart=a.restart)
     if a.stage in ("all", "export", "train"):
         export(a.cache, a.out, argv, {"real_photos": len(train_src), "composite_sky_photos": len(syn_src),
-                                      "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic, "crop": a.crop,
+                                      "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic,
+                                      "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
                                       "threads": 1, "commit": start_commit})
     return 0
