@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from stillwave.render.kernel import _bilinear5, fresnel
+from stillwave.render.kernel import _bilinear3, fresnel
 from stillwave.render.ocean import build_surface, height_field
 from stillwave.render.spectrum import G, KM, dispersion, quantised_omega, spectrum_grid
 
@@ -61,9 +61,10 @@ def test_parseval_energy_equals_spectrum(spectrum):
 def test_surface_tiles_periodically():
     s = build_surface(64, 128.0, 7.0, 10.0, 1.2, seed=2)
     for x, z in [(3.3, 7.9), (-20.0, 55.5), (127.0, 0.2)]:
-        a = _bilinear5(s.data, s.offsets[0], 64, 128.0, x, z)
-        b = _bilinear5(s.data, s.offsets[0], 64, 128.0, x + 128.0, z - 256.0)
-        np.testing.assert_allclose(a, b, atol=1e-6)
+        for ch in [(0, 1, 2), (1, 3, 4)]:  # what the intersection and the shading sample
+            a = _bilinear3(s.data, s.offsets[0], 64, 128.0, x, z, *ch)
+            b = _bilinear3(s.data, s.offsets[0], 64, 128.0, x + 128.0, z - 256.0, *ch)
+            np.testing.assert_allclose(a, b, atol=1e-6)
     lv = s.level0()
     # mip levels are box averages: the coarsest level is the mean of the finest
     top = s.data[s.offsets[-1] : s.offsets[-1] + 5]

@@ -47,8 +47,10 @@ class Camera:
         return math.tan(math.radians(self.fov_deg) / 2.0)
 
     def packed(self) -> np.ndarray:
-        """(12,) float64: height, tan_half, aspect, f(3), u(3), right(3) for the kernels."""
-        return np.concatenate([[self.height, self.tan_half, self.aspect], self.forward, self.up, self.right])
+        """(14,) float64 for the kernels: height, tan_half, aspect, f(3), u(3), right(3), and the
+        projection's scales 0.5 / (tan_half * aspect), 0.5 / tan_half (so it multiplies)."""
+        th = self.tan_half
+        return np.concatenate([[self.height, th, self.aspect], self.forward, self.up, self.right, [0.5 / (th * self.aspect), 0.5 / th]])
 
     def rays(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Unit ray directions (..., 3) through normalised image coordinates u (right), v (down)."""

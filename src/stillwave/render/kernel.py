@@ -32,7 +32,9 @@ FRESNEL_MODES = {"dielectric": 0, "schlick": 1}
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
-def _bilinear5(data, off, n, patch, x, z):
+def _bilinear3(data, off, n, patch, x, z, c0, c1, c2):
+    """Three of the five fields (channels c0, c1, c2): the intersection's fixed-point steps need
+    (Dx, eta, Dz), the shading (eta, sx, sz)."""
     cell = patch / n
     fx = x / cell - 0.5
     fz = z / cell - 0.5
@@ -53,28 +55,26 @@ def _bilinear5(data, off, n, patch, x, z):
     b = off + (iz0 * n + ix1) * 5
     c = off + (iz1 * n + ix0) * 5
     d = off + (iz1 * n + ix1) * 5
-    f0 = w00 * data[a] + w10 * data[b] + w01 * data[c] + w11 * data[d]
-    f1 = w00 * data[a + 1] + w10 * data[b + 1] + w01 * data[c + 1] + w11 * data[d + 1]
-    f2 = w00 * data[a + 2] + w10 * data[b + 2] + w01 * data[c + 2] + w11 * data[d + 2]
-    f3 = w00 * data[a + 3] + w10 * data[b + 3] + w01 * data[c + 3] + w11 * data[d + 3]
-    f4 = w00 * data[a + 4] + w10 * data[b + 4] + w01 * data[c + 4] + w11 * data[d + 4]
-    return f0, f1, f2, f3, f4
+    f0 = w00 * data[a + c0] + w10 * data[b + c0] + w01 * data[c + c0] + w11 * data[d + c0]
+    f1 = w00 * data[a + c1] + w10 * data[b + c1] + w01 * data[c + c1] + w11 * data[d + c1]
+    f2 = w00 * data[a + c2] + w10 * data[b + c2] + w01 * data[c + c2] + w11 * data[d + c2]
+    return f0, f1, f2
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
-def _sample_surface(data, offsets, nlev, grid, patch, x, z, lod):
-    """Trilinear (mip) sample of (Dx, eta, Dz, sx, sz) at plane point (x, z), level of detail lod."""
+def _sample_shading(data, offsets, nlev, grid, patch, x, z, lod):
+    """Trilinear (mip) sample of (eta, sx, sz) at plane point (x, z), level of detail lod."""
     if lod <= 0.0:
-        return _bilinear5(data, offsets[0], grid, patch, x, z)
+        return _bilinear3(data, offsets[0], grid, patch, x, z, 1, 3, 4)
     top = nlev - 1
     if lod >= top:
-        return _bilinear5(data, offsets[top], 1, patch, x, z)
+        return _bilinear3(data, offsets[top], 1, patch, x, z, 1, 3, 4)
     l0 = int(lod)
     fr = lod - l0
-    a0, a1, a2, a3, a4 = _bilinear5(data, offsets[l0], grid >> l0, patch, x, z)
-    b0, b1, b2, b3, b4 = _bilinear5(data, offsets[l0 + 1], grid >> (l0 + 1), patch, x, z)
+    a0, a1, a2 = _bilinear3(data, offsets[l0], grid >> l0, patch, x, z, 1, 3, 4)
+    b0, b1, b2 = _bilinear3(data, offsets[l0 + 1], grid >> (l0 + 1), patch, x, z, 1, 3, 4)
     g = 1.0 - fr
-    return g * a0 + fr * b0, g * a1 + fr * b1, g * a2 + fr * b2, g * a3 + fr * b3, g * a4 + fr * b4
+    return g * a0 + fr * b0, g * a1 + fr * b1, g * a2 + fr * b2
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -84,9 +84,9 @@ def _project(cam, x, y, z):
     cz = x * cam[3] + ry * cam[4] + z * cam[5]
     if cz <= 1e-9:
         return 0.0, 0.0, False
-    sx = (x * cam[9] + ry * cam[10] + z * cam[11]) / (cz * cam[1] * cam[2])
-    sy = (x * cam[6] + ry * cam[7] + z * cam[8]) / (cz * cam[1])
-    return (sx + 1.0) * 0.5, (1.0 - sy) * 0.5, True
+    # cam[12], cam[13]: 0.5 / (tan_half * aspect), 0.5 / tan_half (one division per projection)
+    ic = 1.0 / cz
+    return 0.5 + (x * cam[9] + ry * cam[10] + z * cam[11]) * ic * cam[12], 0.5 - (x * cam[6] + ry * cam[7] + z * cam[8]) * ic * cam[13], True
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -95,22 +95,8 @@ def _project_dir(cam, x, y, z):
     cz = x * cam[3] + y * cam[4] + z * cam[5]
     if cz <= 1e-9:
         return 0.0, 0.0, False
-    sx = (x * cam[9] + y * cam[10] + z * cam[11]) / (cz * cam[1] * cam[2])
-    sy = (x * cam[6] + y * cam[7] + z * cam[8]) / (cz * cam[1])
-    return (sx + 1.0) * 0.5, (1.0 - sy) * 0.5, True
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
-def _ray(cam, u, v):
-    x = 2.0 * u - 1.0
-    y = 1.0 - 2.0 * v
-    a = x * cam[1] * cam[2]
-    b = y * cam[1]
-    dx = cam[3] + a * cam[9] + b * cam[6]
-    dy = cam[4] + a * cam[10] + b * cam[7]
-    dz = cam[5] + a * cam[11] + b * cam[8]
-    inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-    return dx * inv, dy * inv, dz * inv
+    ic = 1.0 / cz
+    return 0.5 + (x * cam[9] + y * cam[10] + z * cam[11]) * ic * cam[12], 0.5 - (x * cam[6] + y * cam[7] + z * cam[8]) * ic * cam[13], True
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -228,11 +214,13 @@ def reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps):
         rh2 = rx * rx + rz * rz
         mh, mw = mask.shape
         # length of one step in mask pixels, for skipping open water with the distance map
-        step_px = smax / steps * math.sqrt((du * mw) ** 2 + (dv * mh) ** 2)
+        ds = smax / steps
+        step_px = ds * math.sqrt((du * mw) ** 2 + (dv * mh) ** 2)
+        inv_step_px = 1.0 / step_px if step_px > 0.0 else 0.0
         k = 0
         while k < steps:
             k += 1
-            s = smax * k / steps
+            s = ds * k
             u = u0 + s * du
             v = v0 + s * dv
             m, iy, ix = _mask_at(mask, u, v)
@@ -241,7 +229,7 @@ def reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps):
                 # (exactly the uniform march's result, only faster)
                 dd = wdist[iy, ix] - 1.5
                 if dd > step_px:
-                    k += int(dd / step_px) - 1
+                    k += int(dd * inv_step_px) - 1
                 continue
             yb = bmap[iy, ix]
             if yb > 2.0 or rh2 < 1e-12:
@@ -314,10 +302,166 @@ def sample_backdrop(window, photo, mask, out):
             out[j, i, 3] = _gray_bilinear(mask, u, v)
 
 
+#: Rows per parallel work item (scratch buffers are allocated once per item).
+ROWS_PER_ITEM = 4
+#: Scratch channels per pixel of a row (see _shade_row).
+_NS = 12
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=True)
+def _shade_row(
+    fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mask, bmap, wdist, tex, backdrop,
+    steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
+):
+    """One output row, in phases over its pixels (paper §5; the steps are those of reflect_lookup).
+
+    Every phase is a loop whose iterations do not depend on each other, so the CPU overlaps the
+    long per-pixel dependency chains (divide -> floor -> gather -> ...) of neighbouring pixels
+    instead of waiting on each; a pixel-at-a-time loop ran about twice as slow."""
+    hh = backdrop.shape[0]
+    ww = backdrop.shape[1]
+    cam = cams[fi]
+    h = cam[0]
+    data = pyr[fi]
+    patch = patches[fi]
+    lam = lams[fi]
+    cell0 = patch / grid
+    pix = 2.0 * cam[1] * (window[3] - window[1]) / hh
+    v = window[1] + (j + 0.5) / hh * (window[3] - window[1])
+    y = 1.0 - 2.0 * v
+    b = y * cam[1]
+    # the row's rays share their vertical part
+    rdx = cam[3] + b * cam[6]
+    rdy = cam[4] + b * cam[7]
+    rdz = cam[5] + b * cam[8]
+    ka = cam[1] * cam[2]
+    du = (window[2] - window[0]) / ww
+    # phase 1: rays, visibility, footprint; pixels that keep the photo are written now
+    n = 0
+    for i in range(ww):
+        u = window[0] + (i + 0.5) * du
+        alpha = backdrop[j, i, 3]
+        a = (2.0 * u - 1.0) * ka
+        dx = rdx + a * cam[9]
+        dy = rdy + a * cam[10]
+        dz = rdz + a * cam[11]
+        inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+        dx *= inv
+        dy *= inv
+        dz *= inv
+        t0 = h / -dy if dy < -1e-4 else 1e30
+        if alpha <= 0.0 or t0 > MAX_DISTANCE:
+            if mode == 0:
+                for c in range(3):
+                    out_img[fi, j, i, c] = np.uint8(min(255.0, max(0.0, backdrop[j, i, c] * 255.0 + 0.5)))
+            else:
+                for c in range(N_COMPONENTS):
+                    comps[fi, j, i, c] = 0.0
+                for c in range(3):
+                    comps[fi, j, i, 9 + c] = backdrop[j, i, c]
+            continue
+        fade = (-dy - 1e-4) / HORIZON_FADE
+        if fade < 1.0:
+            alpha *= fade
+        foot = t0 * pix / math.sqrt(-dy)
+        lod = math.log2(foot / cell0) + lod_bias if foot > cell0 else lod_bias
+        act[n] = i
+        sc[n, 0] = dx
+        sc[n, 1] = dy
+        sc[n, 2] = dz
+        sc[n, 3] = -1.0 / dy
+        sc[n, 4] = lod
+        sc[n, 5] = alpha
+        sc[n, 6] = t0 * dx  # current plane point (x, z) of the fixed-point iteration
+        sc[n, 7] = t0 * dz
+        n += 1
+    # phase 2: intersect the displaced surface (invert the horizontal displacement)
+    top = nlev - 1
+    for _ in range(INTERSECT_STEPS):
+        for q in range(n):
+            lev = int(sc[q, 4] + 0.5)
+            if lev > top:
+                lev = top
+            if lev < 0:
+                lev = 0
+            s0, s1, s2 = _bilinear3(data, offsets[lev], grid >> lev, patch, sc[q, 6], sc[q, 7], 0, 1, 2)
+            t = (h - s1) * sc[q, 3]
+            sc[q, 6] = t * sc[q, 0] - lam * s0
+            sc[q, 7] = t * sc[q, 2] - lam * s2
+    # phase 3: the surface at the intersection, its normal, the reflected ray, Fresnel
+    for q in range(n):
+        dx = sc[q, 0]
+        dy = sc[q, 1]
+        dz = sc[q, 2]
+        s1, s3, s4 = _sample_shading(data, offsets, nlev, grid, patch, sc[q, 6], sc[q, 7], sc[q, 4])
+        t = (h - s1) * sc[q, 3]
+        if t <= 0.0:
+            t = h * sc[q, 3]
+        inv = 1.0 / math.sqrt(s3 * s3 + 1.0 + s4 * s4)
+        nx = -s3 * inv
+        ny = inv
+        nz = -s4 * inv
+        cosi = -(dx * nx + dy * ny + dz * nz)
+        if cosi < 0.0:  # a facet facing away (steep slope seen at grazing angle): use its mirror
+            cosi = -cosi
+        rx = dx + 2.0 * cosi * nx
+        ry = dy + 2.0 * cosi * ny
+        rz = dz + 2.0 * cosi * nz
+        # a steep facet can send the reflection into the water; keep it just above the plane
+        # (a fraction of the view ray's own elevation, so a flat mirror is never altered)
+        ry_min = MIN_REFLECT_FRACTION * -dy
+        if ry < ry_min:
+            ry = ry_min
+        rn = 1.0 / math.sqrt(rx * rx + ry * ry + rz * rz)
+        sc[q, 0] = t * dx  # the surface point P
+        sc[q, 1] = h + t * dy
+        sc[q, 2] = t * dz
+        sc[q, 3] = rx * rn
+        sc[q, 4] = ry * rn
+        sc[q, 6] = rz * rn
+        sc[q, 7] = fresnel(cosi, fresnel_mode)
+    # phase 4: the image-based reflection (paper §5): texture coordinates
+    for q in range(n):
+        tu, tv, _hit = reflect_lookup(
+            cam, mask, bmap, wdist, sc[q, 0], sc[q, 1], sc[q, 2], sc[q, 3], sc[q, 4], sc[q, 6], steps
+        )
+        sc[q, 8] = tu
+        sc[q, 9] = tv
+    # phase 5: shade and composite
+    for q in range(n):
+        i = act[q]
+        tcol = _rgb_bilinear(tex, sc[q, 8], sc[q, 9])
+        b1 = SH_C1 * sc[q, 6]
+        b2 = SH_C1 * sc[q, 3]
+        b3 = SH_C1 * sc[q, 4]
+        fr = sc[q, 7]
+        alpha = sc[q, 5]
+        if mode == 0:
+            for c in range(3):
+                shv = SH_C0 * shc[fi, 0, c] + b1 * shc[fi, 1, c] + b2 * shc[fi, 2, c] + b3 * shc[fi, 3, c]
+                refl = REFLECT_TEXTURE_WEIGHT * tcol[c] + (1.0 - REFLECT_TEXTURE_WEIGHT) * shv
+                col = refl * (fr + (1.0 - fr) * ocs[fi, c])
+                if col < 0.0:
+                    col = 0.0
+                elif col > 1.0:
+                    col = 1.0
+                o = alpha * col + (1.0 - alpha) * backdrop[j, i, c]
+                out_img[fi, j, i, c] = np.uint8(min(255.0, max(0.0, o * 255.0 + 0.5)))
+        else:
+            for c in range(3):
+                comps[fi, j, i, c] = tcol[c]
+                comps[fi, j, i, 9 + c] = backdrop[j, i, c]
+            comps[fi, j, i, 3] = SH_C0
+            comps[fi, j, i, 4] = b1
+            comps[fi, j, i, 5] = b2
+            comps[fi, j, i, 6] = b3
+            comps[fi, j, i, 7] = fr
+            comps[fi, j, i, 8] = alpha
+
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
 def shade_frames(
-    cams,  # (B, 12) float64
+    cams,  # (B, 14) float64 (Camera.packed)
     pyr,  # (B, total) float32
     offsets,  # (nlev,) int64
     nlev,
@@ -343,119 +487,21 @@ def shade_frames(
     nb_frames = cams.shape[0]
     hh = backdrop.shape[0]
     ww = backdrop.shape[1]
-    wx0 = window[0]
-    wy0 = window[1]
-    wdx = window[2] - window[0]
-    wdy = window[3] - window[1]
     n_rows = nb_frames * hh
-    for k in nb.prange(n_rows):
-        # prange hands each thread a contiguous range of k; a stride coprime with the row count
-        # spreads every range over the whole image, so the threads share sky and water evenly
-        row = (k * row_stride) % n_rows
-        fi = row // hh
-        j = row - fi * hh
-        cam = cams[fi]
-        h = cam[0]
-        data = pyr[fi]
-        patch = patches[fi]
-        lam = lams[fi]
-        cell0 = patch / grid
-        # angular size of one output pixel (tangent units), for the footprint
-        pix = 2.0 * cam[1] * wdy / hh
-        v = wy0 + (j + 0.5) / hh * wdy
-        for i in range(ww):
-            u = wx0 + (i + 0.5) / ww * wdx
-            ph = (backdrop[j, i, 0], backdrop[j, i, 1], backdrop[j, i, 2])
-            alpha = backdrop[j, i, 3]
-            dx, dy, dz = _ray(cam, u, v)
-            t0 = h / -dy if dy < -1e-4 else 1e30
-            if alpha <= 0.0 or t0 > MAX_DISTANCE:
-                if mode == 0:
-                    for c in range(3):
-                        out_img[fi, j, i, c] = np.uint8(min(255.0, max(0.0, ph[c] * 255.0 + 0.5)))
-                else:
-                    for c in range(N_COMPONENTS):
-                        comps[fi, j, i, c] = 0.0
-                    for c in range(3):
-                        comps[fi, j, i, 9 + c] = ph[c]
-                continue
-            fade = (-dy - 1e-4) / HORIZON_FADE
-            if fade < 1.0:
-                alpha *= fade
-            # footprint -> level of detail (geometric mean of the footprint's two axes)
-            foot = t0 * pix / math.sqrt(-dy)
-            lod = math.log2(foot / cell0) + lod_bias if foot > cell0 else lod_bias
-            # intersect the displaced surface: invert the horizontal displacement
-            qx = t0 * dx
-            qz = t0 * dz
-            pxx = qx
-            pzz = qz
-            eta = 0.0
-            lev = int(lod + 0.5)
-            if lev > nlev - 1:
-                lev = nlev - 1
-            for _ in range(INTERSECT_STEPS):
-                s0, s1, s2, s3, s4 = _bilinear5(data, offsets[lev], grid >> lev, patch, pxx, pzz)
-                eta = s1
-                t = (h - eta) / -dy
-                pxx = t * dx - lam * s0
-                pzz = t * dz - lam * s2
-            s0, s1, s2, s3, s4 = _sample_surface(data, offsets, nlev, grid, patch, pxx, pzz, lod)
-            eta = s1
-            t = (h - eta) / -dy
-            if t <= 0.0:
-                t = t0
-            sx_ = s3
-            sz_ = s4
-            px = t * dx
-            py = h + t * dy
-            pz = t * dz
-            inv = 1.0 / math.sqrt(sx_ * sx_ + 1.0 + sz_ * sz_)
-            nx = -sx_ * inv
-            ny = inv
-            nz = -sz_ * inv
-            cosi = -(dx * nx + dy * ny + dz * nz)
-            if cosi < 0.0:  # a facet facing away (steep slope seen at grazing angle): use its mirror
-                cosi = -cosi
-            rx = dx + 2.0 * cosi * nx
-            ry = dy + 2.0 * cosi * ny
-            rz = dz + 2.0 * cosi * nz
-            # a steep facet can send the reflection into the water; keep it just above the plane
-            # (a fraction of the view ray's own elevation, so a flat mirror is never altered)
-            ry_min = MIN_REFLECT_FRACTION * -dy
-            if ry < ry_min:
-                ry = ry_min
-            rn = 1.0 / math.sqrt(rx * rx + ry * ry + rz * rz)
-            rx *= rn
-            ry *= rn
-            rz *= rn
-            fr = fresnel(cosi, fresnel_mode)
-            tu, tv, _hit = reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps)
-            tcol = _rgb_bilinear(tex, tu, tv)
-            b1 = SH_C1 * rz
-            b2 = SH_C1 * rx
-            b3 = SH_C1 * ry
-            if mode == 0:
-                for c in range(3):
-                    shv = SH_C0 * shc[fi, 0, c] + b1 * shc[fi, 1, c] + b2 * shc[fi, 2, c] + b3 * shc[fi, 3, c]
-                    refl = REFLECT_TEXTURE_WEIGHT * tcol[c] + (1.0 - REFLECT_TEXTURE_WEIGHT) * shv
-                    col = refl * (fr + (1.0 - fr) * ocs[fi, c])
-                    if col < 0.0:
-                        col = 0.0
-                    elif col > 1.0:
-                        col = 1.0
-                    o = alpha * col + (1.0 - alpha) * ph[c]
-                    out_img[fi, j, i, c] = np.uint8(min(255.0, max(0.0, o * 255.0 + 0.5)))
-            else:
-                for c in range(3):
-                    comps[fi, j, i, c] = tcol[c]
-                    comps[fi, j, i, 9 + c] = ph[c]
-                comps[fi, j, i, 3] = SH_C0
-                comps[fi, j, i, 4] = b1
-                comps[fi, j, i, 5] = b2
-                comps[fi, j, i, 6] = b3
-                comps[fi, j, i, 7] = fr
-                comps[fi, j, i, 8] = alpha
+    n_items = (n_rows + ROWS_PER_ITEM - 1) // ROWS_PER_ITEM
+    for it in nb.prange(n_items):
+        sc = np.empty((ww, _NS))
+        act = np.empty(ww, dtype=np.int64)
+        for k in range(it * ROWS_PER_ITEM, min(n_rows, (it + 1) * ROWS_PER_ITEM)):
+            # prange hands each thread a contiguous range of items; a stride coprime with the row
+            # count spreads every range over the whole image, so the threads share sky and water
+            row = (k * row_stride) % n_rows
+            fi = row // hh
+            j = row - fi * hh
+            _shade_row(
+                fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mask, bmap, wdist, tex,
+                backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
+            )
 
 
 def row_stride(n_rows: int) -> int:
