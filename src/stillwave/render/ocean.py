@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 import scipy.fft
 
-from .spectrum import SPECTRA, quantised_omega, spectrum_value
+from .spectrum import SPECTRA, elfouhaily_radial, elfouhaily_wind_terms, quantised_omega, spectrum_value
 
 N_FIELDS = 5  # Dx, eta, Dz, sx, sz
 #: The steepest effective slope kept; folded (overturned) facets are clamped to it.
@@ -49,18 +49,21 @@ def _radial_tables(grid, patch, wind, sid, amp, spread):
     thousand spectrum evaluations per candidate instead of one per grid cell."""
     n = amp.shape[0]
     kmax = math.sqrt(2.0) * math.pi * grid / patch * 1.0001
-    for i in range(n):
-        k = kmax * i / (n - 1)
-        if k <= 0.0:
-            amp[i] = 0.0
-            spread[i] = 0.0
-            continue
-        # evaluate along and across the wind to separate the two factors exactly
-        s_along = spectrum_value(k, 1.0, wind, sid)  # A (1 + Delta)
-        s_across = spectrum_value(k, 0.0, wind, sid)  # A (1 - Delta)
-        a = 0.5 * (s_along + s_across)
-        amp[i] = a
-        spread[i] = (s_along - s_across) / (2.0 * a) if a > 0.0 else 0.0
+    amp[0] = 0.0
+    spread[0] = 0.0
+    if sid == 0:
+        # the wind-only factors once, then A and Delta per radius (each evaluated once)
+        kp, cp, _ustar, alpham, am = elfouhaily_wind_terms(wind)
+        for i in range(1, n):
+            a, d = elfouhaily_radial(kmax * i / (n - 1), kp, cp, alpham, am)
+            amp[i] = a
+            spread[i] = d if a > 0.0 else 0.0
+    else:
+        for i in range(1, n):
+            # Phillips: S = A cos^2 phi = (A / 2) (1 + cos 2phi)
+            a = 0.5 * spectrum_value(kmax * i / (n - 1), 1.0, wind, sid)
+            amp[i] = a
+            spread[i] = 1.0 if a > 0.0 else 0.0
     return kmax
 
 

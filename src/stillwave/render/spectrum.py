@@ -35,13 +35,24 @@ def dispersion(k: float, spectrum_id: int) -> float:
 
 
 @nb.njit(cache=True)
-def elfouhaily(k: float, cos_phi: float, wind: float) -> float:
-    """Elfouhaily et al. 1997 directional spectrum Psi(k, phi) / k, i.e. per dkx dkz."""
-    if k <= 0.0:
-        return 0.0
+def elfouhaily_wind_terms(wind: float):
+    """The factors of the Elfouhaily spectrum that depend on the wind only: (kp, cp, ustar, alpham, am)."""
     kp = G * (OMEGA_C / wind) ** 2
-    c = dispersion(k, 0) / k
     cp = dispersion(kp, 0) / kp
+    z0 = 3.7e-5 * wind * wind / G * (wind / cp) ** 0.9
+    ustar = 0.41 * wind / math.log(10.0 / z0)
+    if ustar < CM:
+        alpham = 0.01 * (1.0 + math.log(ustar / CM))
+    else:
+        alpham = 0.01 * (1.0 + 3.0 * math.log(ustar / CM))
+    am = 0.13 * ustar / CM
+    return kp, cp, ustar, alpham, am
+
+
+@nb.njit(cache=True)
+def elfouhaily_radial(k: float, kp: float, cp: float, alpham: float, am: float):
+    """(A, Delta) with Psi(k, phi) / k = A(k) (1 + Delta(k) cos 2phi), for k > 0."""
+    c = dispersion(k, 0) / k
     lpm = math.exp(-1.25 * (kp / k) ** 2)
     sigma = 0.08 * (1.0 + 4.0 * OMEGA_C ** -3.0)
     big_gamma = math.exp(-((math.sqrt(k / kp) - 1.0) ** 2) / (2.0 * sigma * sigma))
@@ -49,20 +60,22 @@ def elfouhaily(k: float, cos_phi: float, wind: float) -> float:
     fp = lpm * jp * math.exp(-OMEGA_C / math.sqrt(10.0) * (math.sqrt(k / kp) - 1.0))
     alphap = 0.006 * math.sqrt(OMEGA_C)
     bl = 0.5 * alphap * cp / c * fp
-    z0 = 3.7e-5 * wind * wind / G * (wind / cp) ** 0.9
-    ustar = 0.41 * wind / math.log(10.0 / z0)
-    if ustar < CM:
-        alpham = 0.01 * (1.0 + math.log(ustar / CM))
-    else:
-        alpham = 0.01 * (1.0 + 3.0 * math.log(ustar / CM))
     fm = math.exp(-0.25 * (k / KM - 1.0) ** 2)
     bh = 0.5 * alpham * CM / c * fm * lpm
     a0 = math.log(2.0) / 4.0
-    am = 0.13 * ustar / CM
     delta = math.tanh(a0 + 4.0 * (c / cp) ** 2.5 + am * (CM / c) ** 2.5)
+    return (1.0 / (2.0 * math.pi)) * k ** -4.0 * (bl + bh), delta
+
+
+@nb.njit(cache=True)
+def elfouhaily(k: float, cos_phi: float, wind: float) -> float:
+    """Elfouhaily et al. 1997 directional spectrum Psi(k, phi) / k, i.e. per dkx dkz."""
+    if k <= 0.0:
+        return 0.0
+    kp, cp, _ustar, alpham, am = elfouhaily_wind_terms(wind)
+    a, delta = elfouhaily_radial(k, kp, cp, alpham, am)
     cos2phi = 2.0 * cos_phi * cos_phi - 1.0
-    s = (1.0 / (2.0 * math.pi)) * k ** -4.0 * (bl + bh) * (1.0 + delta * cos2phi)
-    return max(s, 0.0)
+    return max(a * (1.0 + delta * cos2phi), 0.0)
 
 
 @nb.njit(cache=True)
