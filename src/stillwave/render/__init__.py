@@ -15,7 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from ..params import Params
-from .camera import Camera, boundary_map, water_distance
+from .camera import Camera, march_map
 from .kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, sample_backdrop, shade_frames
 from .ocean import SurfacePyramid, _fields_and_mips_batch, ocean_fields, packed_spectra_batch, pyramid_layout
 from .spectrum import SPECTRA
@@ -78,16 +78,15 @@ class SceneImages:
     photo:      (H, W, 3) uint8 sRGB
     mask:       (H, W) uint8, 255 = water (the water layer's opacity)
     reflection: (H, W, 3) uint8 sRGB reflection texture
-    boundary:   (H, W) float32 wall-proxy footing map (see camera.boundary_map)
-    water_dist: (H, W) float32 distance in pixels from each water pixel to the nearest non-water
-                one (0 on non-water), so the reflection march can skip open water exactly
+    march:      (H, W) float32 map the reflection march reads (camera.march_map): on water the
+                distance in pixels to the nearest non-water pixel, so the march can skip open
+                water exactly; elsewhere the wall proxy's footing (camera.boundary_map), negated
     """
 
     photo: np.ndarray
     mask: np.ndarray
     reflection: np.ndarray
-    boundary: np.ndarray = field(repr=False)
-    water_dist: np.ndarray = field(repr=False)
+    march: np.ndarray = field(repr=False)
     _backdrops: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
@@ -101,7 +100,7 @@ class SceneImages:
         if refl.shape != photo.shape:
             raise ValueError(f"reflection is {refl.shape[1::-1]} but the photo is {photo.shape[1::-1]}")
         mask = np.ascontiguousarray(mask)
-        return cls(photo=photo, mask=mask, reflection=refl, boundary=boundary_map(mask), water_dist=water_distance(mask))
+        return cls(photo=photo, mask=mask, reflection=refl, march=march_map(mask))
 
     @property
     def aspect(self) -> float:
@@ -228,7 +227,7 @@ def render_batch(
     dummy = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
     shade_frames(
         cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
-        images.mask, images.boundary, images.water_dist, images.reflection, _backdrop(images, window, w, h),
+        images.march, images.reflection, _backdrop(images, window, w, h),
         settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, row_stride(len(params_list) * h),
         out, dummy,
     )
@@ -264,7 +263,7 @@ def render_components(
     dummy = np.empty((1, 1, 1, 3), dtype=np.uint8)
     shade_frames(
         cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
-        images.mask, images.boundary, images.water_dist, images.reflection, _backdrop(images, window, w, h),
+        images.march, images.reflection, _backdrop(images, window, w, h),
         settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, row_stride(h), dummy, comps,
     )
     c = comps[0]

@@ -121,3 +121,18 @@ def water_distance(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
     if water.all():
         return np.full(mask.shape, float(np.hypot(*mask.shape)) + 2.0, dtype=np.float32)
     return cv2.distanceTransform(water, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32)
+
+
+#: Offset of the non-water entries of the march map (see march_map): -(MARCH_OFFSET + footing).
+MARCH_OFFSET = 16.0
+
+
+def march_map(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
+    """(H, W) float32: what the reflection march reads, one load per step.
+
+    Water pixels (mask >= threshold): their water_distance (> 0, for skipping open water);
+    non-water pixels: -(MARCH_OFFSET + boundary_map) (< 0: the wall footing below them, or
+    NO_BOUNDARY)."""
+    b = boundary_map(mask, threshold)
+    d = water_distance(mask, threshold)
+    return np.where(mask >= threshold, d, -(MARCH_OFFSET + b)).astype(np.float32)

@@ -16,6 +16,8 @@ import math
 import numba as nb
 import numpy as np
 
+from .camera import MARCH_OFFSET
+
 SH_C0 = 0.28209479177387814  # 1 / sqrt(4 pi)
 SH_C1 = 0.4886025119029199  # sqrt(3 / (4 pi))
 WATER_IOR = 1.333
@@ -109,8 +111,9 @@ def _clamp01(x):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
-def _mask_at(mask, u, v):
-    h, w = mask.shape
+def _map_at(mmap, u, v):
+    """Nearest texel of the march map (camera.march_map): > 0 on water."""
+    h, w = mmap.shape
     ix = int(u * w)
     iy = int(v * h)
     if ix < 0:
@@ -121,7 +124,7 @@ def _mask_at(mask, u, v):
         iy = 0
     elif iy >= h:
         iy = h - 1
-    return mask[iy, ix], iy, ix
+    return mmap[iy, ix]
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -174,7 +177,7 @@ def fresnel(cos_i, mode):
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
-def reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps):
+def reflect_lookup(cam, mmap, px, py, pz, rx, ry, rz, steps):
     """Paper §5 steps 1-4: texture coordinate (u, v) of the reflection of ray P + t r, and whether
     a wall was hit (False = closest-texel fallback)."""
     u0, v0, ok0 = _project(cam, px, py, pz)
@@ -212,7 +215,7 @@ def reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps):
         smax = min(smax, -v0 / dv)
     if smax > 0.0 and smax < 1e29:
         rh2 = rx * rx + rz * rz
-        mh, mw = mask.shape
+        mh, mw = mmap.shape
         # length of one step in mask pixels, for skipping open water with the distance map
         ds = smax / steps
         step_px = ds * math.sqrt((du * mw) ** 2 + (dv * mh) ** 2)
@@ -223,15 +226,15 @@ def reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps):
             s = ds * k
             u = u0 + s * du
             v = v0 + s * dv
-            m, iy, ix = _mask_at(mask, u, v)
-            if m >= 128:
-                # every step closer than the nearest non-water pixel is water too: skip them
-                # (exactly the uniform march's result, only faster)
-                dd = wdist[iy, ix] - 1.5
+            m = _map_at(mmap, u, v)
+            if m > 0.0:
+                # water: every step closer than the nearest non-water pixel is water too: skip
+                # them (exactly the uniform march's result, only faster)
+                dd = m - 1.5
                 if dd > step_px:
                     k += int(dd * inv_step_px) - 1
                 continue
-            yb = bmap[iy, ix]
+            yb = -m - MARCH_OFFSET  # the footing of this pixel's wall
             if yb > 2.0 or rh2 < 1e-12:
                 continue
             # step 2: the wall proxy stands on the water plane under the boundary below this pixel
@@ -270,8 +273,7 @@ def reflect_lookup(cam, mask, bmap, wdist, px, py, pz, rx, ry, rz, steps):
                 continue
             valid = True
             if cv >= 0.0 and cu >= 0.0 and cu <= 1.0:
-                mc, _, _ = _mask_at(mask, cu, cv)
-                valid = mc < 128
+                valid = _map_at(mmap, cu, cv) <= 0.0
             if valid:
                 # step 4: flat-mirror lookup: the mirrored collision point's image position
                 mu, mv, okm = _project(cam, cx, -cy, cz)
@@ -310,7 +312,7 @@ _NS = 12
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
 def _shade_row(
-    fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mask, bmap, wdist, tex, backdrop,
+    fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap, tex, backdrop,
     steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
 ):
     """One output row, in phases over its pixels (paper §5; the steps are those of reflect_lookup).
@@ -423,7 +425,7 @@ def _shade_row(
     # phase 4: the image-based reflection (paper §5): texture coordinates
     for q in range(n):
         tu, tv, _hit = reflect_lookup(
-            cam, mask, bmap, wdist, sc[q, 0], sc[q, 1], sc[q, 2], sc[q, 3], sc[q, 4], sc[q, 6], steps
+            cam, mmap, sc[q, 0], sc[q, 1], sc[q, 2], sc[q, 3], sc[q, 4], sc[q, 6], steps
         )
         sc[q, 8] = tu
         sc[q, 9] = tv
@@ -471,9 +473,7 @@ def shade_frames(
     shc,  # (B, 4, 3) float64
     ocs,  # (B, 3) float64
     window,  # (4,) float64: x0, y0, x1, y1
-    mask,  # (Hm, Wm) uint8
-    bmap,  # (Hm, Wm) float32
-    wdist,  # (Hm, Wm) float32
+    mmap,  # (Hm, Wm) float32 march map (camera.march_map)
     tex,  # (Ht, Wt, 3) uint8
     backdrop,  # (H, W, 4) float32 from sample_backdrop: photo RGB and water opacity per output pixel
     steps,
@@ -499,7 +499,7 @@ def shade_frames(
             fi = row // hh
             j = row - fi * hh
             _shade_row(
-                fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mask, bmap, wdist, tex,
+                fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap, tex,
                 backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
             )
 
