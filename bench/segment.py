@@ -10,7 +10,8 @@
   the photos themselves stay in ../shared/photos and are held out of training).
 - the same two numbers for the original ADE20K model (water + sea), where ../shared has it.
 - seconds_4032x3024 / peak_rss_mb_4032x3024: one 4032x3024 photo through the whole
-  pipeline in a fresh process (model loaded and warmed up first; the median of --runs runs;
+  pipeline in a fresh process (model loaded, exported to ONNX and warmed up first, timed
+  apart as warmup_seconds_4032x3024; the median of --runs runs;
   the peak RSS is that process's maximum resident set, model and photo included).
 - importer_agreement: share of pixels where the rebuilt ADE20K network's class map equals
   the TFLite runtime's, over the development photos (needs ai-edge-litert).
@@ -131,9 +132,21 @@ def importer_agreement() -> dict | None:
     return {"mean": float(np.mean(list(per.values()))), "min": float(min(per.values())), "per_photo": per}
 
 
-def _timing_child(photo_path: str, runs: int) -> None:
+def _peak_rss_mb() -> float:
+    """This process's peak resident memory. VmHWM, not ru_maxrss: Linux carries ru_maxrss over
+    exec, so the timing child (forked from the scoring parent) could report the parent's peak."""
     import resource
 
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _timing_child(photo_path: str, runs: int) -> None:
     import cv2
 
     from stillwave.io import load_photo
@@ -146,8 +159,10 @@ def _timing_child(photo_path: str, runs: int) -> None:
         photo = np.zeros((3024, 4032, 3), np.uint8)
         photo[:1400] = (170, 190, 220)
         photo[1400:] = (30, 60, 90)
+    t, c = time.perf_counter(), time.process_time()
     pred = NetPredictor(build_water())
-    pred(np.zeros((1, 512, 512, 3), np.uint8))  # warm-up: trace and freeze once
+    pred(np.zeros((1, 512, 512, 3), np.uint8))  # warm-up: load, export to ONNX, make the sessions
+    warm = (time.perf_counter() - t, time.process_time() - c)
     secs, cpu, patches = [], [], None
     for _ in range(runs):
         t, c = time.perf_counter(), time.process_time()
@@ -156,7 +171,8 @@ def _timing_child(photo_path: str, runs: int) -> None:
         cpu.append(time.process_time() - c)
         patches = r.patches
     print(json.dumps({"seconds": secs, "cpu_seconds": cpu, "patches": patches, "loadavg": os.getloadavg()[0],
-                      "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                      "backend": pred.backend, "threads": pred.threads, "warmup_seconds": warm[0], "warmup_cpu_seconds": warm[1],
+                      "peak_rss_mb": _peak_rss_mb()}))
 
 
 def main() -> int:
@@ -210,6 +226,9 @@ def main() -> int:
             res["seconds_4032x3024_runs"] = t["seconds"]
             res["cpu_seconds_4032x3024_runs"] = t["cpu_seconds"]  # both threads together
             res["loadavg_during_timing"] = t["loadavg"]
+            res["backend_4032x3024"] = f"{t['backend']}, {t['threads']} threads"
+            res["warmup_seconds_4032x3024"] = t["warmup_seconds"]  # model load + export, before the timed runs
+            res["warmup_cpu_seconds_4032x3024"] = t["warmup_cpu_seconds"]
             res["patches_4032x3024"] = t["patches"]
             res["peak_rss_mb_4032x3024"] = t["peak_rss_mb"]
             res["timing_photo"] = big.name if big.is_file() else "synthetic stand-in"

@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import NoWaterError
 
 __all__ = [
-    "PatchSettings", "SegmentResult", "NetPredictor", "segment_water", "water_probability",
+    "PatchSettings", "SegmentResult", "NetPredictor", "onnx_bytes", "onnxruntime_available", "segment_water", "water_probability",
     "pyramid_sizes", "patch_origins", "guided_upscale", "sharpen", "MIN_WATER_FRACTION", "check_water",
 ]
 
@@ -229,24 +229,92 @@ def guided_upscale(prob: np.ndarray, guide: np.ndarray, *, radius: int = 8, eps:
     return out
 
 
+class _OnnxInput:
+    """Export wrapper: (B, P, P, 3) uint8 -> normalised NCHW -> the network's water logits,
+    so the ONNX graph takes the patches as they are (no numpy transpose per batch)."""
+
+    def __new__(cls, net):
+        import torch
+
+        class Wrapped(torch.nn.Module):
+            def __init__(self, inner):
+                super().__init__()
+                self.inner = inner
+
+            def forward(self, x):  # noqa: D102
+                x = x.permute(0, 3, 1, 2).float()
+                return self.inner((x - 128.0) * (1.0 / 128.0))
+
+        return Wrapped(net)
+
+
+def onnx_bytes(net, patch: tuple[int, int] = (512, 512), batch: int = 1) -> bytes:
+    """Export `net` (a WaterNet) to an in-memory ONNX graph for `batch` patches of `patch`
+    (h, w) pixels; input (batch, h, w, 3) uint8, output (batch, 1, h/4, w/4) float32 logits.
+    All shapes are static, so the exporter folds the TF "SAME" padding arithmetic into
+    constants and ONNX Runtime can fuse the pads into the convolutions (with a dynamic batch
+    axis the pads stayed runtime Shape/Gather/Pad nodes: about 40% of the time, measured).
+    Made from our own PyTorch model at run time (nothing is downloaded or cached on disk)."""
+    import io
+    import warnings
+
+    import torch
+
+    from .net import static_input_sizes
+
+    x = torch.zeros((int(batch), int(patch[0]), int(patch[1]), 3), dtype=torch.uint8)
+    buf = io.BytesIO()
+    wrapped = _OnnxInput(net.eval())
+    with warnings.catch_warnings(), torch.no_grad(), static_input_sizes(wrapped, x):
+        warnings.simplefilter("ignore")
+        torch.onnx.export(wrapped, (x,), buf, dynamo=False, input_names=["patches"],
+                          output_names=["logits"], opset_version=17, do_constant_folding=True)
+    return buf.getvalue()
+
+
+def onnxruntime_available() -> bool:
+    try:
+        import onnx  # noqa: F401  (torch's exporter needs it)
+        import onnxruntime  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 class NetPredictor:
     """Wrap a WaterNet as a Predictor: (B, P, P, 3) uint8 -> (B, P, P) float32 probability.
 
     The stride-4 logit is brought to the patch size with TF's legacy bilinear alignment
     (output pixel i samples logit i / 4), as the model was trained, then squashed.
-    ``jit=True`` traces and freezes the network first (torch.jit.optimize_for_inference);
-    measured here it costs about 9 CPU-seconds once and saved no CPU time per patch, so it
-    is off by default."""
 
-    def __init__(self, net, *, threads: int | None = None, jit: bool = False):
+    backend:
+    - "onnxruntime" (the default where it is installed, "auto"): the network is exported
+      from the PyTorch model once per patch size (in memory, about 2 s) and run by ONNX
+      Runtime's CPU provider; measured here about 3x less CPU per 512x512 patch than eager
+      PyTorch, with the same probabilities up to float rounding (tests/segment/test_infer.py);
+    - "torch": eager PyTorch in channels_last (about 20% less CPU than the default layout);
+      ``jit=True`` traces and freezes it first (measured: no gain per patch, off).
+    threads: intra-op threads (default: torch's setting, i.e. the machine's cores)."""
+
+    def __init__(self, net, *, threads: int | None = None, jit: bool = False, backend: str = "auto"):
         import torch
 
         self.torch = torch
+        if backend == "auto":
+            backend = "onnxruntime" if onnxruntime_available() else "torch"
+        if backend not in ("onnxruntime", "torch"):
+            raise ValueError(f"unknown backend {backend!r} (onnxruntime, torch, auto)")
+        self.backend = backend
+        self.threads = int(threads) if threads else torch.get_num_threads()
         # channels_last: about 20% less CPU per patch than the default layout, measured here.
-        self.net = net.eval().to(memory_format=torch.channels_last)
+        self.net = net.eval()
+        if backend == "torch":
+            self.net = self.net.to(memory_format=torch.channels_last)
         self._fast = None
         self._jit = jit
-        if threads:
+        self._sessions: dict[tuple[int, int], list] = {}
+        self._pool = None
+        if threads and backend == "torch":
             torch.set_num_threads(int(threads))
 
     def _module(self, x):
@@ -262,10 +330,57 @@ class NetPredictor:
                 self._jit = False
         return self._fast if self._fast is not None else self.net
 
+    def _session(self, hw: tuple[int, int]):
+        """One single-threaded ONNX Runtime session per worker thread for patches of size hw."""
+        sess = self._sessions.get(hw)
+        if sess is None:
+            import onnxruntime as ort
+
+            model = onnx_bytes(self.net, hw)
+            sess = []
+            for _ in range(self.threads):
+                so = ort.SessionOptions()
+                so.intra_op_num_threads = 1
+                so.inter_op_num_threads = 1
+                so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+                so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+                so.log_severity_level = 3
+                sess.append(ort.InferenceSession(model, so, providers=["CPUExecutionProvider"]))
+            self._sessions[hw] = sess
+        return sess
+
+    def _run_onnx(self, batch: np.ndarray) -> np.ndarray:
+        # Patches are spread over single-threaded sessions, one worker thread each (ONNX
+        # Runtime releases the GIL): measured here about 25% less CPU per patch than one
+        # session with two intra-op threads, which synchronise inside every layer. Each patch
+        # is computed by one thread alone, so the result does not depend on the scheduling.
+        sessions = self._session(batch.shape[1:3])
+        if len(sessions) == 1 or len(batch) == 1:
+            return np.concatenate([sessions[0].run(None, {"patches": batch[i : i + 1]})[0][:, 0] for i in range(len(batch))])
+        if self._pool is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(len(sessions), thread_name_prefix="stillwave-segment")
+        k = len(sessions)
+
+        def work(j: int) -> list[tuple[int, np.ndarray]]:
+            return [(i, sessions[j].run(None, {"patches": batch[i : i + 1]})[0][0, 0]) for i in range(j, len(batch), k)]
+
+        out = [None] * len(batch)
+        for part in self._pool.map(work, range(k)):
+            for i, lg in part:
+                out[i] = lg
+        return np.stack(out)
+
     def logits(self, batch: np.ndarray) -> np.ndarray:
         """(B, P, P, 3) uint8 -> (B, P/4, P/4) float32 water logits."""
+        batch = np.ascontiguousarray(batch, dtype=np.uint8)
+        if self.backend == "onnxruntime":
+            # One patch per call: a static batch of 1 wastes nothing on a level's last, partial
+            # batch, and measured here it costs no more CPU per patch than batches of 4 or 8.
+            return self._run_onnx(batch)
         torch = self.torch
-        x = torch.from_numpy(np.ascontiguousarray(batch)).permute(0, 3, 1, 2).float()
+        x = torch.from_numpy(batch).permute(0, 3, 1, 2).float()
         x = ((x - 128.0) * (1.0 / 128.0)).contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
             return self._module(x)(x)[:, 0].contiguous().numpy()
@@ -277,8 +392,8 @@ class NetPredictor:
         fy, fx = lg.shape[1] / P, lg.shape[2] / batch.shape[2]
         M = np.array([[fx, 0, 0], [0, fy, 0]], np.float32)
         for i, l in enumerate(lg):
-            up = cv2.warpAffine(l, M, (batch.shape[2], P), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                borderMode=cv2.BORDER_REPLICATE)
+            up = cv2.warpAffine(np.ascontiguousarray(l), M, (batch.shape[2], P),
+                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
             out[i] = 1.0 / (1.0 + np.exp(-up))
         return out
 

@@ -1,0 +1,78 @@
+"""The ONNX Runtime backend of NetPredictor computes what the PyTorch reference computes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stillwave.segment.build import build_random_water, build_water
+from stillwave.segment.infer import NetPredictor, onnx_bytes, onnxruntime_available
+
+pytestmark = pytest.mark.skipif(not onnxruntime_available(), reason="onnxruntime/onnx are not installed (torch backend only)")
+
+
+def _patches(n: int, size: int = 512, seed: int = 0) -> np.ndarray:
+    """Smooth random 'photos' (sky over water-like bands) rather than white noise."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        small = rng.integers(0, 256, (8, 8, 3), dtype=np.uint8)
+        im = cv2.resize(small, (size, size), interpolation=cv2.INTER_CUBIC)
+        im = np.clip(im.astype(np.int16) + rng.integers(-8, 9, im.shape), 0, 255).astype(np.uint8)
+        out.append(im)
+    return np.stack(out)
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    return build_water()
+
+
+def test_onnx_backend_agrees_with_torch(shipped):
+    x = _patches(3)
+    ref = NetPredictor(shipped, backend="torch")(x)
+    got = NetPredictor(shipped, backend="onnxruntime", threads=2)(x)
+    assert got.shape == ref.shape == (3, 512, 512) and got.dtype == np.float32
+    assert float(np.abs(got - ref).max()) < 1e-4
+    assert float(((got >= 0.5) == (ref >= 0.5)).mean()) >= 0.999
+
+
+def test_onnx_backend_is_deterministic_and_independent_of_batching(shipped):
+    x = _patches(5, seed=1)
+    p = NetPredictor(shipped, backend="onnxruntime", threads=2)
+    a = p(x)
+    b = p(x)
+    c = np.concatenate([NetPredictor(shipped, backend="onnxruntime", threads=1)(x[i : i + 1]) for i in range(len(x))])
+    assert np.array_equal(a, b) and np.array_equal(a, c)
+
+
+def test_onnx_backend_other_patch_size():
+    net = build_random_water(3)
+    x = _patches(2, size=256, seed=2)
+    ref = NetPredictor(net, backend="torch")(x)
+    got = NetPredictor(net, backend="onnxruntime")(x)
+    assert got.shape == (2, 256, 256)
+    assert float(np.abs(got - ref).max()) < 1e-4
+
+
+def test_exported_graph_is_lean(tmp_path):
+    """After ONNX Runtime's constant folding: no runtime shape arithmetic, gathers or boolean
+    indexing, one Resize, and only the four stride-2 convolutions keep an explicit (asymmetric
+    TF 'SAME') pad: the layout the speed was measured with (docs/SEGMENT.md)."""
+    import onnx
+    import onnxruntime as ort
+
+    so = ort.SessionOptions()
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_BASIC
+    so.optimized_model_filepath = str(tmp_path / "opt.onnx")
+    ort.InferenceSession(onnx_bytes(build_random_water(0)), so, providers=["CPUExecutionProvider"])
+    ops = [n.op_type for n in onnx.load(str(tmp_path / "opt.onnx")).graph.node]
+    assert not {"Gather", "NonZero", "Shape"} & set(ops), sorted(set(ops))
+    assert ops.count("Pad") <= 4 and ops.count("Resize") == 1 and ops.count("Conv") == 60
+
+
+def test_unknown_backend_is_rejected(shipped):
+    with pytest.raises(ValueError):
+        NetPredictor(shipped, backend="tensorrt")
