@@ -2,8 +2,10 @@
 
     python bench/render.py            # prints one JSON object as its last line
 
-search_frames_per_s: 256x256 candidate frames per second, 64 parameter sets per call, the
-  search's settings (grid 256, 32-step march), on a real photo's water crop (target >= 150).
+search_frames_per_s: 256x256 candidate frames per second, 64 parameter sets per call, at the
+  settings the search renders 256x256 candidates with (stillwave.fit.energy.VARIANTS["full"]:
+  FFT grid 128, 32-step march), on a real photo's water crop (target >= 150). The same at FFT
+  grid 256 is reported too (search_frames_per_s_grid256).
 video_frame_s_1080p: seconds per 1920x1080 frame at the video's settings (grid 512) (<= 0.25).
 peak_rss_mb_4032x3024: peak memory of a process rendering one 4032x3024 frame (<= 2000).
 """
@@ -42,6 +44,7 @@ def _scene(width: int, height: int):
 
 
 def bench_search(batch: int = 64) -> dict:
+    from stillwave.fit.energy import VARIANTS
     from stillwave.params import Params
     from stillwave.render import RenderSettings, render_batch
 
@@ -49,20 +52,19 @@ def bench_search(batch: int = 64) -> dict:
     window = (0.0, shore, 1.0, 1.0)
     rng = np.random.default_rng(0)
     ps = [Params.from_unit(rng.random(22)) for _ in range(batch)]
-    st = RenderSettings(grid=256, march_steps=32)
-    r = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st), warmup=1, runs=5)
-    st128 = RenderSettings(grid=128, march_steps=32)
-    r128 = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st128), warmup=1, runs=3)
+    v = VARIANTS["full"]  # the search's 256x256 renders
+    assert v.size == 256
     cores = 2
-    return {
-        "search_frames_per_s": batch / r["median_s"],
-        # what the 2 cores would give if nothing else ran: frames per CPU-second times the cores
-        "search_frames_per_s_cpu_time_2_cores": cores * batch / r["median_cpu_s"],
-        "search_ms_per_frame": 1e3 * r["median_s"] / batch,
-        "search_frames_per_s_grid128": batch / r128["median_s"],
-        "search_batch": batch,
-        "search_timing": r,
-    }
+    out = {"search_batch": batch, "search_settings": {"grid": v.grid, "march_steps": v.march_steps}}
+    for key, grid in (("", v.grid), ("_grid256", 256)):
+        st = RenderSettings(grid=grid, march_steps=v.march_steps)
+        r = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st), warmup=1, runs=7)
+        out[f"search_frames_per_s{key}"] = batch / r["median_s"]
+        # frames per CPU-second times the cores: what 2 idle cores would give at the CPU time measured
+        out[f"search_frames_per_s{key}_cpu_time_2_cores"] = cores * batch / r["median_cpu_s"]
+        out[f"search_ms_per_frame{key}"] = 1e3 * r["median_s"] / batch
+        out[f"search_timing{key}"] = r
+    return out
 
 
 def bench_video() -> dict:
