@@ -35,7 +35,10 @@ def test_fit_writes_everything(scene_dir, capsys):
         assert (scene_dir / f).is_file(), f
     lines = [json.loads(l) for l in (scene_dir / "fit.jsonl").read_text().splitlines()]
     assert lines and all({"evals", "best_energy", "seconds"} <= set(l) for l in lines)
-    assert all(b["best_energy"] <= a["best_energy"] for a, b in zip(lines, lines[1:]))
+    # the best energy never rises within one energy variant (the refinement logs its own, tagged)
+    for variant in {l.get("energy", "cheap") for l in lines}:
+        mine = [l["best_energy"] for l in lines if l.get("energy", "cheap") == variant]
+        assert all(b <= a for a, b in zip(mine, mine[1:])), variant
     sc = Scene.open(scene_dir)
     fit = sc.meta["fit"]
     from stillwave.fit.search import DEFAULT_OPTIMIZER

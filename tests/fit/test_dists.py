@@ -146,3 +146,18 @@ def test_bad_checkpoint(tmp_path):
     torch.save({"features.0.weight": torch.zeros(1)}, f)
     with pytest.raises(ValueError, match="VGG16"):
         dm._load_imagenet(f)
+
+
+def test_bf16_is_close_to_fp32(hed):
+    from stillwave.fit.dists import bf16_supported
+
+    ref_img, cands = _pair(4, n=3, size=64)
+    exact = DISTS(ref_img[0], hed)(cands)
+    d = DISTS(ref_img[0], hed, precision="bf16")
+    assert d.precision == "bf16" and d.name.endswith("[bf16]")
+    np.testing.assert_allclose(d(cands), exact, atol=3e-3)
+    assert abs(d(ref_img)[0]) < 1e-4
+    auto = DISTS(ref_img[0], hed, precision="auto")
+    assert auto.precision == ("bf16" if bf16_supported() else "fp32")
+    with pytest.raises(ValueError):
+        DISTS(ref_img[0], hed, precision="fp16")

@@ -72,3 +72,27 @@ def test_bounded_lstsq_matches_scipy():
         x = _bounded_lstsq(a, b, lo, hi)
         assert np.all(x >= lo) and np.all(x <= hi)
         assert np.sum((a @ x - b) ** 2) <= 2 * ref.cost + 1e-9
+
+
+def test_full_energy_is_float32_and_refine_energy_close_to_it(synth, backbone):
+    full = Energy(synth[0], "full", backbone=backbone)
+    assert full.dists.precision == "fp32" and "bf16" not in full.metric_name
+    fb = Energy(synth[0], "full-bf16", backbone=backbone)
+    ps = [TRUTH, TRUTH.replace(windspeed=15.0)]
+    np.testing.assert_allclose(fb(ps).energy, full(ps).energy, atol=3e-3)
+
+
+def test_refinement_phase(synth, backbone):
+    from stillwave.fit.search import FitConfig, estimate_params
+
+    cfg = FitConfig(budget_seconds=None, max_evals=40, refine_evals=12, refine_pop=6, screen=8, seed=3)
+    r = estimate_params(synth[0], cfg, backbone=backbone)
+    assert r.refine_evals >= 12 and r.evals >= 40 + 12 and r.refine_energy is not None
+    tagged = [h for h in r.history if h.extra.get("energy") == "full-bf16"]
+    assert tagged and tagged[0].evals > max(h.evals for h in r.history if "energy" not in h.extra)
+    # the final full energy is at most the best refined candidate's, up to bf16 rounding
+    assert r.energy <= r.refine_energy + 3e-3
+    # the paper's cuckoo search has no refinement
+    rc = estimate_params(synth[0], FitConfig(optimizer="cuckoo", budget_seconds=None, max_evals=55, seed=3),
+                         backbone=backbone)
+    assert rc.refine_evals == 0 and rc.refine_energy is None

@@ -21,7 +21,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-__all__ = ["Backbone", "DISTS", "load_backbone", "find_imagenet_vgg16", "dists_alpha_beta", "IMAGENET_VGG16_FILE"]
+__all__ = ["Backbone", "DISTS", "load_backbone", "find_imagenet_vgg16", "dists_alpha_beta", "IMAGENET_VGG16_FILE",
+           "bf16_supported", "PRECISIONS"]
 
 #: torchvision's file name for ImageNet VGG16 (torchvision.models.VGG16_Weights.IMAGENET1K_V1).
 IMAGENET_VGG16_FILE = "vgg16-397923af.pth"
@@ -35,6 +36,20 @@ _IMAGENET_MEAN = (0.485, 0.456, 0.406)
 _IMAGENET_STD = (0.229, 0.224, 0.225)
 _CAFFE_MEAN_BGR = (104.00699, 116.66877, 122.67892)
 _C1 = _C2 = 1e-6
+
+
+#: ``fp32``: the reference computation. ``bf16``: the convolutions in bfloat16 (channels-last,
+#: oneDNN; the statistics stay float32), about 5x faster where the CPU has bf16 instructions
+#: (AMX / AVX512-BF16) and slower where it has not. ``auto``: bf16 where it is fast, else fp32.
+PRECISIONS = ("fp32", "bf16", "auto")
+
+
+def bf16_supported() -> bool:
+    """True when oneDNN runs bfloat16 convolutions natively on this CPU (AVX512-BF16 or AMX)."""
+    try:
+        return bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
 
 
 def _package_dir(name: str) -> Path | None:
@@ -158,6 +173,20 @@ def load_backbone(kind: str = "auto", *, vgg16_path: str | os.PathLike | None = 
     return _load_hed()
 
 
+def _conv_relu(h: torch.Tensor, w: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """relu(conv3x3(h)), fused in oneDNN where torch exposes it (saves a pass over a bf16 tensor)."""
+    global _FUSED
+    if _FUSED:
+        try:
+            return torch.ops.mkldnn._convolution_pointwise(h, w, b, [1, 1], [1, 1], [1, 1], 1, "relu", [], "")
+        except (AttributeError, RuntimeError):
+            _FUSED = False
+    return F.relu_(F.conv2d(h, w, b, padding=1))
+
+
+_FUSED = True
+
+
 def _l2pool_filter(channels: int) -> torch.Tensor:
     a = np.hanning(5)[1:-1]
     g = torch.tensor(a[:, None] * a[None, :], dtype=torch.float32)
@@ -170,14 +199,25 @@ class DISTS:
     ``stages`` keeps the image and the first ``stages`` VGG stages (5 = full DISTS); with fewer,
     alpha/beta of the kept channels are renormalised to sum to 1, as DISTS normalises them.
     ``size`` resizes both images (area filter) before the network; None keeps them as given.
+    ``precision``: see :data:`PRECISIONS`; the reference's features are computed the same way,
+    so an image identical to the reference still scores 0 (up to float rounding).
     """
 
-    def __init__(self, reference: np.ndarray, backbone: Backbone, *, stages: int = 5, size: int | None = None):
+    def __init__(self, reference: np.ndarray, backbone: Backbone, *, stages: int = 5, size: int | None = None,
+                 precision: str = "fp32"):
         if not 1 <= stages <= 5:
             raise ValueError(f"stages must be 1..5, got {stages}")
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         self.backbone = backbone
         self.stages = stages
         self.size = size
+        self.precision = ("bf16" if bf16_supported() else "fp32") if precision == "auto" else precision
+        if self.precision == "bf16":
+            self._weights = tuple((w.to(torch.bfloat16).contiguous(memory_format=torch.channels_last), b.to(torch.bfloat16))
+                                  for w, b in backbone.weights)
+        else:
+            self._weights = backbone.weights
         alpha, beta = dists_alpha_beta()
         n = sum(CHANNELS[: stages + 1])
         alpha, beta = alpha[:n], beta[:n]
@@ -185,6 +225,8 @@ class DISTS:
         self._alpha = torch.split(alpha / w, CHANNELS[: stages + 1])
         self._beta = torch.split(beta / w, CHANNELS[: stages + 1])
         self._pool = [_l2pool_filter(c) for c in CHANNELS[1:5]]
+        if self.precision == "bf16":
+            self._pool = [f.to(torch.bfloat16).contiguous(memory_format=torch.channels_last) for f in self._pool]
         with torch.inference_mode():
             feats = self._features(self._to_tensor(reference))
             self._ref = [(f, f.mean((2, 3), keepdim=True), f.var((2, 3), unbiased=False, keepdim=True)) for f in feats]
@@ -192,7 +234,8 @@ class DISTS:
     @property
     def name(self) -> str:
         full = self.stages == 5 and self.size is None
-        return self.backbone.metric_name + ("" if full else f" [stages 1-{self.stages}, {self.size or 'native'} px]")
+        name = self.backbone.metric_name + ("" if full else f" [stages 1-{self.stages}, {self.size or 'native'} px]")
+        return name + (" [bf16]" if self.precision == "bf16" else "")
 
     def _to_tensor(self, imgs: np.ndarray) -> torch.Tensor:
         imgs = np.asarray(imgs)
@@ -208,15 +251,19 @@ class DISTS:
     def _features(self, x: torch.Tensor) -> list[torch.Tensor]:
         feats = [x]
         h = self.backbone.normalise(x)
+        low = self.precision == "bf16"
+        if low:
+            h = h.to(torch.bfloat16).contiguous(memory_format=torch.channels_last)
         i = 0
         for s in range(self.stages):
             if s > 0:
                 h = F.conv2d(h * h, self._pool[s - 1], stride=2, padding=1, groups=h.shape[1]).add_(1e-12).sqrt_()
             for _ in range(_STAGE_CONVS[s]):
-                w, b = self.backbone.weights[i]
-                h = F.relu_(F.conv2d(h, w, b, padding=1))
+                w, b = self._weights[i]
+                h = _conv_relu(h, w, b) if low else F.relu_(F.conv2d(h, w, b, padding=1))
                 i += 1
-            feats.append(h)
+            # the statistics (means, variances, covariances) are always float32
+            feats.append(h.float() if low else h)
         return feats
 
     def __call__(self, imgs: np.ndarray, *, batch: int = 8) -> np.ndarray:

@@ -13,7 +13,7 @@ measures how well each ranks candidates like ``full`` (Spearman) and how fast it
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -43,6 +43,9 @@ class EnergyVariant:
     stages: int = 5  #: VGG stages used by DISTS
     dists_size: int | None = None  #: DISTS input resolution (None: ``size``)
     march_steps: int = 32
+    #: DISTS arithmetic (dists.PRECISIONS). ``full`` is always float32: it is the reported energy.
+    #: Left out of the repr, which bench/fit.py uses as the key of the full energy's definition.
+    precision: str = field(default="fp32", repr=False)
 
 
 #: All variants but ``full256`` share the FFT grid (128), hence the wave realisation: with another
@@ -51,10 +54,13 @@ class EnergyVariant:
 #: full one, 0.986 against a 128-grid full one; docs/FIT.md).
 VARIANTS: dict[str, EnergyVariant] = {
     "full": EnergyVariant("full", 256, 128, 5, None),
-    "cheap": EnergyVariant("cheap", 128, 128, 5, 64),
-    "cheap128": EnergyVariant("cheap128", 128, 128, 3, 128),
-    "tiny": EnergyVariant("tiny", 64, 128, 5, 64, march_steps=16),
+    "cheap": EnergyVariant("cheap", 128, 128, 5, 64, precision="auto"),
+    "cheap-fp32": EnergyVariant("cheap-fp32", 128, 128, 5, 64),
+    "cheap128": EnergyVariant("cheap128", 128, 128, 3, 128, precision="auto"),
+    "tiny": EnergyVariant("tiny", 64, 128, 5, 64, march_steps=16, precision="auto"),
     "full256": EnergyVariant("full256", 256, 256, 5, None),
+    "full-bf16": EnergyVariant("full-bf16", 256, 128, 5, None, precision="auto"),
+    "mid": EnergyVariant("mid", 128, 128, 5, 128, precision="auto"),
 }
 
 
@@ -108,7 +114,7 @@ class Energy:
         self.backbone = backbone if backbone is not None else load_backbone()
         comp = render_components(self.images, Params(), self.time, size=(v.size, v.size), window=self.window, settings=self.settings)
         self.target = np.clip(np.rint(comp.photo * 255.0), 0, 255).astype(np.uint8)
-        self.dists = DISTS(self.target, self.backbone, stages=v.stages, size=v.dists_size)
+        self.dists = DISTS(self.target, self.backbone, stages=v.stages, size=v.dists_size, precision=v.precision)
         self._target_hist = hsv_histograms(self.target)[0]
 
     @property

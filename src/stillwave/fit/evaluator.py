@@ -90,6 +90,7 @@ class Evaluator:
         self.iteration = 0
         self.terminated = False  #: the search stopped by its own criterion, not the budget
         self.history: list[IterationLog] = []
+        self.extra: dict = {}  #: added to every iteration's log record (e.g. the energy variant of a phase)
 
     @property
     def seconds(self) -> float:
@@ -155,7 +156,7 @@ class Evaluator:
 
     def end_iteration(self, **extra: Any) -> IterationLog:
         self.iteration += 1
-        log = IterationLog(self.iteration, self.evals, self.best_f, self.seconds, extra)
+        log = IterationLog(self.iteration, self.evals, self.best_f, self.seconds, {**self.extra, **extra})
         self.history.append(log)
         if self.on_iteration:
             self.on_iteration(log)

@@ -50,6 +50,15 @@ class FitConfig:
     optimizer_options: dict = field(default_factory=dict)
     polish: float = 0.0  #: budget fraction for polishing the best candidate's colours on fixed geometry (solve mode)
     torch_threads: int | None = 1  #: DISTS threads during the fit (1: rendering overlaps it on the other core)
+    #: energy of the refinement that ends the search (None: none). The cheap energy ranks the good
+    #: candidates of some photos poorly (real-plasma: Spearman 0.05 with ``full`` over the 40 best);
+    #: ``full-bf16`` is the full energy with bf16 convolutions (Spearman 1.0 there), so the last
+    #: ``refine_share`` of the search continues on it, from the best distinct cheap candidates.
+    #: Not for the paper's cuckoo search, which stays as the paper describes it.
+    refine_variant: str | None = "full-bf16"
+    refine_share: float = 0.3  #: share of the search's seconds (or of max_evals) for the refinement
+    refine_pop: int = 12  #: JADE population of the refinement, seeded with the best distinct candidates
+    refine_evals: int | None = None  #: evaluations of the refinement with max_evals (default: refine_share of it)
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -74,6 +83,8 @@ class FitResult:
     final_variant: str | None
     terminated: bool
     interrupted: bool = False
+    refine_energy: float | None = None  #: best energy of the refinement (refine_variant), if it ran
+    refine_evals: int = 0  #: evaluations of the refinement (included in evals)
 
 
 #: Energy added per unit of the water's share that the candidate's camera cannot show as water.
@@ -224,7 +235,7 @@ def estimate_params(
     on_best: Callable[[Params, float], None] | None = None,
     evals_offset: int = 0,
     seconds_offset: float = 0.0,
-    energies: tuple[Energy, Energy | None] | None = None,
+    energies: tuple[Energy, Energy | None] | tuple[Energy, Energy | None, Energy | None] | None = None,
     t_start: float | None = None,
 ) -> FitResult:
     """Fit the parameters of the scene in ``images`` (:class:`stillwave.render.SceneImages`).
@@ -234,6 +245,8 @@ def estimate_params(
     ``on_best(params, energy)``: called when the search improves (cheap energy).
     ``t_start``: ``time.perf_counter()`` when the budget started (default: now), so a caller's
     loading and set-up count against ``budget_seconds``.
+    ``energies``: (search, final) or (search, final, refine) energies, made here when not given
+    (a missing refine energy too, when the config asks for a refinement).
     A KeyboardInterrupt stops the search; the result is still returned, ``interrupted=True``.
     """
     from .dists import load_backbone
@@ -244,8 +257,13 @@ def estimate_params(
     if energies is None:
         cheap = Energy(images, config.variant, backbone=backbone)
         final = Energy(images, config.final_variant, backbone=backbone) if config.final_variant else None
+        refine = None
     else:
-        cheap, final = energies
+        cheap, final, refine = (*energies, None)[:3]
+    if refine is None and _refines(config):
+        refine = Energy(images, config.refine_variant, backbone=backbone)
+    if not _refines(config):
+        refine = None
     problem = GeometryProblem(cheap, start, config.colors)
     rng = np.random.default_rng(config.seed)
     import torch
@@ -255,13 +273,17 @@ def estimate_params(
         torch.set_num_threads(config.torch_threads)
     try:
         return _search(images, config, problem, rng, cheap, final, start, extra_starts, on_iteration, on_best,
-                       evals_offset, seconds_offset, t0)
+                       evals_offset, seconds_offset, t0, refine)
     finally:
         torch.set_num_threads(threads0)
 
 
+def _refines(config: FitConfig) -> bool:
+    return bool(config.refine_variant) and config.refine_share > 0 and not config.optimizer.startswith("cuckoo")
+
+
 def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_iteration, on_best,
-            evals_offset, seconds_offset, t0) -> FitResult:
+            evals_offset, seconds_offset, t0, refine=None) -> FitResult:
 
     # time for the final decision: rescore the top candidates with the full energy
     reserve = 0.0
@@ -275,6 +297,14 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     search_seconds = None
     if config.budget_seconds is not None:
         search_seconds = max(1.0, config.budget_seconds - (time.perf_counter() - t0) - reserve)
+    refine_seconds = 0.0
+    if refine is not None and search_seconds is not None:
+        refine_seconds = config.refine_share * search_seconds
+        search_seconds -= refine_seconds
+    max_evals, refine_evals = config.max_evals, None
+    if refine is not None and config.max_evals is not None:
+        refine_evals = config.refine_evals if config.refine_evals is not None else int(round(config.refine_share * config.max_evals))
+        max_evals = max(1, config.max_evals - (refine_evals if config.refine_evals is None else 0))
     polish_seconds = 0.0
     if config.colors == "solve" and config.polish > 0 and search_seconds is not None:
         polish_seconds = config.polish * search_seconds
@@ -284,17 +314,19 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     setup = time.perf_counter() - t0
     ev = Evaluator(
         problem,
-        max_evals=config.max_evals,
+        max_evals=max_evals,
         max_seconds=None if search_seconds is None else seconds_offset + setup + search_seconds,
         evals_offset=evals_offset,
         seconds_offset=seconds_offset + setup,
     )
     last_reported = [math.inf]
+    current = [problem]  # the problem whose best is reported (the refinement's, once it runs)
 
     def iteration(log: IterationLog) -> None:
-        if problem.best and problem.best[0][0] < last_reported[0] and on_best:
-            last_reported[0] = problem.best[0][0]
-            on_best(problem.best[0][2], problem.best[0][0])
+        best = current[0].best
+        if best and best[0][0] < last_reported[0] and on_best:
+            last_reported[0] = best[0][0]
+            on_best(best[0][2], best[0][0])
         if on_iteration:
             on_iteration(log)
 
@@ -348,9 +380,15 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
             problem.best.insert(0, (pp.best[0], problem.to_unit(pp.best[1]), pp.best[1]))
             if on_best:
                 on_best(pp.best[1], pp.best[0])
+    refined = None
+    if refine is not None and not interrupted and problem.best:
+        refined, interrupted = _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration,
+                                       None if search_seconds is None else ev.max_seconds + refine_seconds, refine_evals)
     search_time = time.perf_counter() - t0
 
     best_cheap = problem.best[0] if problem.best else (math.inf, None, start)
+    # the final decision ranks the refinement's candidates when it ran (its energy is the full one's)
+    ranked = refined if refined is not None and refined.best else problem
     chosen = best_cheap[2]
     e, d, h = best_cheap[0], math.nan, math.nan
     if final is not None and not interrupted:
@@ -361,7 +399,7 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         # energy reported is the metric's own
         best_cmp = e + COVERAGE_PENALTY * (1.0 - final.coverage(start))
         deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
-        for k, (_, _, cand) in enumerate(problem.distinct_best(config.rescore_top)):
+        for k, (_, _, cand) in enumerate(ranked.distinct_best(config.rescore_top)):
             if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
                 break
             ts = time.perf_counter()
@@ -389,4 +427,34 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         final_variant=config.final_variant if not interrupted else None,
         terminated=ev.terminated,
         interrupted=interrupted,
+        refine_energy=float(refined.best[0][0]) if refined is not None and refined.best else None,
+        refine_evals=0 if refined is None else refined.evals,
     )
+
+
+def _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration, max_seconds, max_evals):
+    """The search's last phase: JADE on the refine energy, seeded with the best distinct candidates
+    of the cheap search (they are rescored first). Returns (refine problem, interrupted)."""
+    from .optimizers import JADE
+
+    rp = GeometryProblem(refine, start, config.colors)
+    rp.evals = 0
+    seeds = np.array([c[1] for c in problem.distinct_best(config.refine_pop, min_dist=0.02)])
+    rev = Evaluator(rp, max_evals=max_evals, max_seconds=max_seconds, evals_offset=ev.evals, seconds_offset=ev.seconds)
+    rev.iteration = ev.iteration
+    rev.extra = {"energy": refine.variant.name}
+    current[0] = rp
+    last_reported[0] = math.inf
+    rev.on_iteration = iteration
+    interrupted = False
+    try:
+        JADE(popsize=config.refine_pop, starts=seeds).run(rev, rng)
+    except BudgetExhausted:
+        pass
+    except KeyboardInterrupt:
+        interrupted = True
+    rp.evals = rev.evals - ev.evals
+    ev.evals = rev.evals
+    ev.iteration = rev.iteration
+    ev.history.extend(rev.history)
+    return rp, interrupted
