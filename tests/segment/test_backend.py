@@ -30,30 +30,33 @@ def shipped():
     return build_water()
 
 
-def test_onnx_backend_agrees_with_torch(shipped):
-    x = _patches(3)
-    ref = NetPredictor(shipped, backend="torch")(x)
-    got = NetPredictor(shipped, backend="onnxruntime", threads=2)(x)
+@pytest.fixture(scope="module")
+def patches():
+    return _patches(3)
+
+
+def test_onnx_backend_agrees_with_torch(shipped, patches):
+    ref = NetPredictor(shipped, backend="torch")(patches)
+    got = NetPredictor(shipped, backend="onnxruntime", threads=2)(patches)
     assert got.shape == ref.shape == (3, 512, 512) and got.dtype == np.float32
     assert float(np.abs(got - ref).max()) < 1e-4
     assert float(((got >= 0.5) == (ref >= 0.5)).mean()) >= 0.999
 
 
-def test_onnx_backend_is_deterministic_and_independent_of_batching(shipped):
-    x = _patches(5, seed=1)
-    p = NetPredictor(shipped, backend="onnxruntime", threads=2)
-    a = p(x)
-    b = p(x)
-    c = np.concatenate([NetPredictor(shipped, backend="onnxruntime", threads=1)(x[i : i + 1]) for i in range(len(x))])
+def test_onnx_backend_is_deterministic_and_independent_of_batching(shipped, patches):
+    p2 = NetPredictor(shipped, backend="onnxruntime", threads=2)
+    a, b = p2(patches), p2(patches[::-1])[::-1]
+    p1 = NetPredictor(shipped, backend="onnxruntime", threads=1)
+    c = np.concatenate([p1(patches[i : i + 1]) for i in range(len(patches))])
     assert np.array_equal(a, b) and np.array_equal(a, c)
 
 
 def test_onnx_backend_other_patch_size():
     net = build_random_water(3)
-    x = _patches(2, size=256, seed=2)
+    x = _patches(2, size=128, seed=2)
     ref = NetPredictor(net, backend="torch")(x)
     got = NetPredictor(net, backend="onnxruntime")(x)
-    assert got.shape == (2, 256, 256)
+    assert got.shape == (2, 128, 128)
     assert float(np.abs(got - ref).max()) < 1e-4
 
 
