@@ -1,6 +1,9 @@
 """Benchmark of the parameter search (issue 3): energy variants, optimisers, the paper's cuckoo search.
 
-    python bench/fit.py [--stage all|variants|fit|cuckoo|report] [--budget 60] [--quick]
+    python bench/fit.py [--stage all|variants|fit|default|cuckoo|report] [--budget 60] [--quick]
+
+``--stage default`` runs only the default optimiser (60 s per scene, all scenes) and prints the
+summary with the cached cuckoo references: the run that checks the targets (about 9 minutes).
 
 Scenes: 6 synthetic ones rendered by our renderer from known parameters with a wave seed and time
 different from the search's (calm to rough water, low to high camera), and the real photos of
@@ -204,6 +207,8 @@ def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None)
     for name, im, truth in scenes:
         cheap = Energy(im, "cheap", backbone=backbone)
         full = Energy(im, "full", backbone=backbone)
+        cfg0 = FitConfig()
+        refine = Energy(im, cfg0.refine_variant, backbone=backbone) if cfg0.refine_variant else None
         entry = res["runs"].setdefault(name, {})
         if truth is not None and "energy_true_params" not in entry:
             t = full([truth])
@@ -211,16 +216,23 @@ def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None)
             entry["energy_true_params_terms"] = [float(t.dists[0]), float(t.hist[0])]
         start = Params()
         entry["energy_start"] = float(full([start]).energy[0])
-        cheap.render_solved([start])  # warm-up: numba compiles (or loads) its kernels once per process
+        # warm-up: numba compiles (or loads) its kernels once per process, oneDNN makes its primitives
+        for e in (cheap, refine):
+            if e is not None:
+                e.score(e.render_solved([start] * 4)[0])
         for opt in optimizers:
             if only_default_on is not None and name not in only_default_on and opt != DEFAULT_OPTIMIZER:
                 continue
             t0 = time.perf_counter()
+            c0 = time.process_time()
             load0 = os.getloadavg()[0]
             r = estimate_params(im, FitConfig(optimizer=opt, budget_seconds=budget, seed=0), start=start,
-                                backbone=backbone, energies=(cheap, full), t_start=t0)
+                                backbone=backbone, energies=(cheap, full, refine), t_start=t0)
             run = {"energy": r.energy, "dists": r.dists, "hist": r.hist, "search_energy": r.search_energy,
-                   "evals": r.evals, "seconds": round(r.seconds, 2), "load_avg_1min": [load0, os.getloadavg()[0]],
+                   "refine_energy": r.refine_energy, "evals": r.evals, "refine_evals": r.refine_evals,
+                   "seconds": round(r.seconds, 2), "cpu_seconds": round(time.process_time() - c0, 2),
+                   "measured_at": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                   "load_avg_1min": [load0, os.getloadavg()[0]], "water_coverage": round(full.coverage(r.params), 4),
                    "params": r.params.to_dict(), "curve": _curve(r.history)}
             if truth is not None:
                 run["param_error"] = param_error(r.params, truth)
@@ -304,6 +316,9 @@ def report() -> dict:
         if DEFAULT_OPTIMIZER in e:
             s["energy_default_60s"] = round(e[DEFAULT_OPTIMIZER]["energy"], 5)
             s["evals_default_60s"] = e[DEFAULT_OPTIMIZER]["evals"]
+            for k in ("refine_evals", "cpu_seconds", "load_avg_1min", "water_coverage"):
+                if k in e[DEFAULT_OPTIMIZER]:
+                    s[k + "_default_60s"] = e[DEFAULT_OPTIMIZER][k]
         if "energy_true_params" in e:
             s["energy_true_params"] = round(e["energy_true_params"], 5)
             if "energy_default_60s" in s:
@@ -339,7 +354,7 @@ def report() -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--stage", choices=("all", "variants", "fit", "cuckoo", "rescore", "report"), default="all")
+    ap.add_argument("--stage", choices=("all", "variants", "fit", "default", "cuckoo", "rescore", "report"), default="all")
     ap.add_argument("--budget", type=float, default=60.0, help="seconds per fit (default 60)")
     ap.add_argument("--optimizers", default="cmaes,de,cuckoo,random")
     ap.add_argument("--compare-on", default=None, help="comma list of scenes where all optimisers run (default: all)")
@@ -374,6 +389,10 @@ def main() -> int:
     if args.stage in ("all", "fit"):
         stage_fit(scenes, backbone, args.optimizers.split(","), args.budget,
                   only_default_on=None if not args.compare_on else args.compare_on.split(","))
+    if args.stage == "default":
+        from stillwave.fit.search import DEFAULT_OPTIMIZER
+
+        stage_fit(scenes, backbone, [DEFAULT_OPTIMIZER], args.budget)
     if args.stage in ("all", "cuckoo"):
         want = args.cuckoo_scenes.split(",") if args.cuckoo_scenes else None
         sel = [s for s in scenes if (s[0] in want if want else s[2] is None)]
