@@ -323,7 +323,8 @@ def main(argv: list[str] | None = None) -> int:
         synth = make_composites(a.cache, "train", a.synthetic, syn_src, size=a.size, seed=a.seed, water=water)
         make_composites(a.cache, "heldout", a.heldout, held_src, size=a.size, seed=a.seed + 1000, water=water)
         if a.augmented:
-            synth += make_composites(a.cache, "augmented", a.augmented, syn_src, size=a.size, seed=a.seed + 2000,
+            synth += make_composites(a.cache, f"augmented_h{a.haze:g}_r{a.recolour:g}", a.augmented, syn_src,
+                                     size=a.size, seed=a.seed + 2000,
                                      water=water, haze=a.haze, recolour=a.recolour)
     if a.stage in ("all", "train"):
         train(a.cache, a.tflite, real, synth, minutes=a.minutes, max_steps=a.max_steps, batch=a.batch, crop=a.crop,
