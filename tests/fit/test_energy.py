@@ -93,6 +93,23 @@ def test_refinement_phase(synth, backbone):
     # the final full energy is at most the best refined candidate's, up to bf16 rounding
     assert r.energy <= r.refine_energy + 3e-3
     # the paper's cuckoo search has no refinement
-    rc = estimate_params(synth[0], FitConfig(optimizer="cuckoo", budget_seconds=None, max_evals=55, seed=3),
+    rc = estimate_params(synth[0], FitConfig(optimizer="cuckoo", budget_seconds=None, max_evals=55, seed=3, final_variant=None),
                          backbone=backbone)
     assert rc.refine_evals == 0 and rc.refine_energy is None
+
+
+def test_block_statistics_fast_path_matches_the_general_one(synth, backbone):
+    from stillwave.fit import colors
+    from stillwave.render import render_components
+
+    e = Energy(synth[0], "cheap", backbone=backbone)
+    comp = render_components(e.images, TRUTH, e.time, size=(128, 128), window=e.window, settings=e.settings)
+    fast = color_stats(comp, blocks=8)
+    # the general path (sizes not divisible by the block count) on the same pixels
+    m, w = colors._block_mean(np.concatenate([comp.tex * comp.fresnel[..., None], comp.tex * (1 - comp.fresnel[..., None]),
+                                              comp.sh_basis * comp.fresnel[..., None],
+                                              comp.sh_basis * (1 - comp.fresnel[..., None]), comp.photo], -1), comp.alpha, 8)
+    np.testing.assert_allclose(fast.weight, w, rtol=1e-6)
+    for got, sl in ((fast.tf, slice(0, 3)), (fast.t1f, slice(3, 6)), (fast.fy, slice(6, 10)), (fast.f1y, slice(10, 14)),
+                    (fast.target, slice(14, 17))):
+        np.testing.assert_allclose(got, m[:, sl], atol=2e-6)

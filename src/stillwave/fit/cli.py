@@ -44,6 +44,10 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     p.add_argument("--resume", action="store_true", help="continue from the best of an earlier, interrupted fit")
     p.add_argument("--energy", choices=sorted(VARIANTS), default="cheap", help="energy variant of the search (default cheap)")
+    p.add_argument("--refine", choices=sorted(VARIANTS) + ["none"], default="full-bf16",
+                   help="energy of the refinement that ends the search (default full-bf16; none: no refinement; "
+                        "the paper's cuckoo search never refines)")
+    p.add_argument("--refine-share", type=float, default=0.3, help="share of the search's time for the refinement (default 0.3)")
     p.add_argument("--colors", choices=("solve", "search"), default="solve",
                    help="solve the 15 colour numbers by least squares (default) or search them like the paper")
     p.add_argument("--backbone", choices=("auto", "imagenet", "hed"), default="auto",
@@ -163,7 +167,8 @@ def run_fit(args: argparse.Namespace) -> int:
             raise InputError(f"{state_path} is damaged ({e}); run without --resume") from None
         start, evals0, secs0 = best, int(st.get("evals", 0)), float(st.get("seconds", 0.0))
     config = FitConfig(optimizer=args.optimizer, budget_seconds=args.budget_seconds, max_evals=args.max_evals,
-                       seed=args.seed + (evals0 if args.resume else 0), variant=args.energy, colors=args.colors)
+                       seed=args.seed + (evals0 if args.resume else 0), variant=args.energy, colors=args.colors,
+                       refine_variant=None if args.refine == "none" else args.refine, refine_share=args.refine_share)
     backbone = _backbone(args)
     cheap = Energy(images, config.variant, backbone=backbone)
     full = Energy(images, "full", backbone=backbone)
@@ -174,12 +179,12 @@ def run_fit(args: argparse.Namespace) -> int:
 
         bar = tqdm(total=args.budget_seconds, unit="s", file=sys.stderr, dynamic_ncols=True,
                    bar_format="{desc} {bar} {n:.0f}/{total:.0f} s{postfix}", desc=f"fit ({args.optimizer})")
-    best_now: dict = {"params": start, "energy": math.inf, "evals": evals0, "seconds": secs0}
+    best_now: dict = {"params": start, "energy": math.inf, "evals": evals0, "seconds": secs0, "variant": config.variant}
     last_save = [0.0]
 
     def save_state(final: bool = False) -> None:
         atomic_write_text(state_path, json.dumps({
-            "best": best_now["params"].to_dict(), "energy": best_now["energy"], "variant": config.variant,
+            "best": best_now["params"].to_dict(), "energy": best_now["energy"], "variant": best_now["variant"],
             "evals": best_now["evals"], "seconds": best_now["seconds"], "optimizer": args.optimizer,
         }) + "\n")
         scene.set_params(best_now["params"], source=f"fit:{args.optimizer}" + ("" if final else " (in progress)"))
@@ -191,6 +196,9 @@ def run_fit(args: argparse.Namespace) -> int:
             save_state()
 
     def on_iteration(lg) -> None:
+        variant = lg.extra.get("energy", config.variant)
+        if variant != best_now["variant"]:  # the refinement began: its energies are on another scale
+            best_now.update(variant=variant, energy=math.inf)
         best_now.update(evals=lg.evals, seconds=lg.seconds)
         log.write(lg.to_json())
         if bar is not None:
@@ -211,10 +219,11 @@ def run_fit(args: argparse.Namespace) -> int:
     if res.interrupted:
         if math.isfinite(best_now["energy"]):
             save_state()
-        print(f"stillwave fit: interrupted; best so far (energy {best_now['energy']:.4f}, {config.variant}) "
+        print(f"stillwave fit: interrupted; best so far (energy {best_now['energy']:.4f}, {best_now['variant']}) "
               f"saved in {root}; continue with `stillwave fit {root} --resume`", file=sys.stderr)
         return 130
-    best_now.update(params=res.params, energy=res.energy, evals=res.evals, seconds=res.seconds)
+    best_now.update(params=res.params, energy=res.energy, evals=res.evals, seconds=res.seconds,
+                    variant=res.final_variant or config.variant)
     save_state(final=True)
     history = read_log(root / LOG_FILE)
     save_fit_png(root / "fit.png", history, title=f"{args.optimizer}, energy {config.variant}")
@@ -223,6 +232,8 @@ def run_fit(args: argparse.Namespace) -> int:
         "optimizer": args.optimizer,
         "energy": res.energy, "dists": res.dists, "hist": res.hist, "energy_variant": res.final_variant,
         "search_energy": res.search_energy, "search_variant": config.variant,
+        "refine_energy": res.refine_energy, "refine_variant": config.refine_variant if res.refine_evals else None,
+        "refine_evals": res.refine_evals,
         "metric": res.metric, "backbone": backbone.name,
         "evals": res.evals, "seconds": round(res.seconds, 2), "seed": args.seed, "colors": args.colors,
         "terminated": res.terminated, "resumed": bool(args.resume),

@@ -242,7 +242,8 @@ def estimate_params(
 
     ``start``: the initial parameter set (default: the defaults); it is always one start.
     ``extra_starts``: more starting sets (e.g. the best of an interrupted fit, for --resume).
-    ``on_best(params, energy)``: called when the search improves (cheap energy).
+    ``on_best(params, energy)``: called when the search improves (the energy of the current phase:
+    the search's variant, then the refinement's, named in the iteration log's ``energy``).
     ``t_start``: ``time.perf_counter()`` when the budget started (default: now), so a caller's
     loading and set-up count against ``budget_seconds``.
     ``energies``: (search, final) or (search, final, refine) energies, made here when not given
@@ -323,12 +324,12 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     current = [problem]  # the problem whose best is reported (the refinement's, once it runs)
 
     def iteration(log: IterationLog) -> None:
+        if on_iteration:  # first, so that a caller knows the phase (log.extra["energy"]) in on_best
+            on_iteration(log)
         best = current[0].best
         if best and best[0][0] < last_reported[0] and on_best:
             last_reported[0] = best[0][0]
             on_best(best[0][2], best[0][0])
-        if on_iteration:
-            on_iteration(log)
 
     ev.on_iteration = iteration
     x_start = np.atleast_2d([problem.to_unit(p) for p in [start, *extra_starts]])
