@@ -33,7 +33,7 @@ N_COMPONENTS = 12  # T(3), SH basis(4), F, alpha, photo(3)
 FRESNEL_MODES = {"dielectric": 0, "schlick": 1}
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _bilinear3(data, off, n, patch, x, z, c0, c1, c2):
     """Three of the five fields (channels c0, c1, c2): the intersection's fixed-point steps need
     (Dx, eta, Dz), the shading (eta, sx, sz)."""
@@ -63,7 +63,7 @@ def _bilinear3(data, off, n, patch, x, z, c0, c1, c2):
     return f0, f1, f2
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _sample_shading(data, offsets, nlev, grid, patch, x, z, lod):
     """Trilinear (mip) sample of (eta, sx, sz) at plane point (x, z), level of detail lod."""
     if lod <= 0.0:
@@ -110,7 +110,7 @@ def _clamp01(x):
     return x
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _map_at(mmap, u, v):
     """Nearest texel of the march map (camera.march_map): > 0 on water."""
     h, w = mmap.shape
@@ -139,7 +139,7 @@ def _bilinear_taps(h, w, u, v):
     return x0, y0, x1, y1, fx - x0, fy - y0
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _rgb_bilinear(img, u, v):
     x0, y0, x1, y1, tx, ty = _bilinear_taps(img.shape[0], img.shape[1], u, v)
     w00 = (1.0 - tx) * (1.0 - ty) * (1.0 / 255.0)
@@ -160,7 +160,7 @@ def _gray_bilinear(img, u, v):
     return (top * (1.0 - ty) + bot * ty) * (1.0 / 255.0)
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def fresnel(cos_i, mode):
     """Unpolarised reflectance of water for light arriving at cos_i to the normal."""
     c = _clamp01(cos_i)
@@ -176,7 +176,7 @@ def fresnel(cos_i, mode):
     return 0.5 * (rs * rs + rp * rp)
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def reflect_lookup(cam, mmap, px, py, pz, rx, ry, rz, steps):
     """Paper §5 steps 1-4: texture coordinate (u, v) of the reflection of ray P + t r, and whether
     a wall was hit (False = closest-texel fallback)."""
