@@ -255,7 +255,18 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
 
     st = torch.load(cache / "checkpoint.pt", weights_only=False)
     net = WaterNet()
-    net.load_state_dict(st["net"])
+    avg = info.pop("average", None)
+    if avg:
+        # Weight averaging (a "model soup" / WiSE-FT) of this run's checkpoint with another
+        # checkpoint of the same network, e.g. the one this run resumed from.
+        path, w = avg
+        other = torch.load(path, weights_only=False)
+        sd = {k: ((1.0 - w) * v.float() + w * other["net"][k].float()) if v.is_floating_point() else v
+              for k, v in st["net"].items()}
+        net.load_state_dict(sd)
+        info["averaged_with"] = {"checkpoint": str(path), "checkpoint_steps": int(other["step"]), "its_weight": w}
+    else:
+        net.load_state_dict(st["net"])
     sha = save_water_weights(net, out)
     commit, dirty = info.pop("commit", None) or _git_commit()
     rec = {
@@ -299,6 +310,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--recolour", type=float, default=0.4, help="share of the --augmented composites recoloured")
     ap.add_argument("--restart", action="store_true",
                     help="resuming a checkpoint: start a new cosine cycle from its step to --max-steps")
+    ap.add_argument("--average-with", type=Path, default=None,
+                    help="export: average the weights with this checkpoint file (e.g. the one the run resumed from)")
+    ap.add_argument("--average-weight", type=float, default=0.5, help="export: the --average-with checkpoint's weight")
     ap.add_argument("--stage", choices=["all", "pseudo", "data", "train", "export"], default="all")
     ap.add_argument("--out", type=Path, default=REPO / "src" / "stillwave" / "weights" / "segment_water.safetensors")
     a = ap.parse_args(argv)
@@ -334,7 +348,8 @@ def main(argv: list[str] | None = None) -> int:
                                       "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic,
                                       "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
-                                      "threads": 1, "commit": start_commit})
+                                      "threads": 1, "commit": start_commit,
+                                      "average": (a.average_with, a.average_weight) if a.average_with else None})
     return 0
 
 
