@@ -18,17 +18,29 @@ def save_fit_png(path: Path, history: Sequence[dict], *, title: str = "") -> Non
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ev = [h["evals"] for h in history]
-    e = [h["best_energy"] for h in history]
-    s = [h["seconds"] for h in history]
+    # one line per run of records on the same energy (the refinement logs "energy": its variant;
+    # its best energy restarts on that energy's scale)
+    segments: list[tuple[str, list[dict]]] = []
+    for h in history:
+        v = h.get("energy", "search")
+        if not segments or segments[-1][0] != v:
+            segments.append((v, []))
+        segments[-1][1].append(h)
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.4), dpi=100)
-    ax[0].plot(ev, e)
+    colours: dict[str, str] = {}
+    for v, seg in segments:
+        first = v not in colours
+        colours.setdefault(v, f"C{len(colours)}")
+        label = ("search energy" if v == "search" else f"refinement ({v})") if first else None
+        ax[0].plot([h["evals"] for h in seg], [h["best_energy"] for h in seg], color=colours[v], label=label)
+        ax[1].plot([h["seconds"] for h in seg], [h["best_energy"] for h in seg], color=colours[v], label=label)
     ax[0].set_xlabel("evaluations")
-    ax[1].plot(s, e)
     ax[1].set_xlabel("seconds")
     for a in ax:
         a.set_ylabel("best energy")
         a.grid(alpha=0.3)
+    if len(colours) > 1:
+        ax[0].legend(fontsize=8)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
