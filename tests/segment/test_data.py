@@ -38,3 +38,19 @@ def test_composite_label_is_water_below_the_shoreline_and_ignores_the_photos_own
     # The same draw without the photo's water has no ignored pixels.
     img2, lab2 = make_composite(sky, np.random.default_rng(3), 128, objects=None)
     assert not (lab2 == IGNORE).any() and np.array_equal(img, img2)
+
+
+def test_dry_land_augmentation():
+    from stillwave.segment.data import augment_dry
+
+    sky = np.random.default_rng(1).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    # Off (the default) leaves the random stream alone: the same composite as before the option.
+    a = make_composite(sky, np.random.default_rng(7), 96)
+    b = make_composite(sky, np.random.default_rng(7), 96, haze=0.0, recolour=0.0)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    # Haze blends towards a bluish grey, strongest at the top.
+    frame = np.zeros((100, 50, 3), np.uint8)
+    h = augment_dry(frame, np.random.default_rng(0), haze=1.0).astype(int)
+    assert h[0].mean() > 4 * h[-1].mean() and (h[0, :, 2] >= h[0, :, 0]).all()
+    r = augment_dry(sky, np.random.default_rng(0), recolour=1.0)
+    assert r.shape == sky.shape and r.dtype == np.uint8 and not np.array_equal(r, sky)
