@@ -87,6 +87,9 @@ def test_refinement_phase(synth, backbone):
 
     cfg = FitConfig(budget_seconds=None, max_evals=40, refine_evals=12, refine_pop=6, screen=8, seed=3)
     r = estimate_params(synth[0], cfg, backbone=backbone)
+    # seeded: the same evaluation budget gives the same result (bf16 energies included)
+    again = estimate_params(synth[0], cfg, backbone=backbone)
+    assert again.params == r.params and again.energy == r.energy and again.refine_energy == r.refine_energy
     assert r.refine_evals >= 12 and r.evals >= 40 + 12 and r.refine_energy is not None
     tagged = [h for h in r.history if h.extra.get("energy") == "full-bf16"]
     assert tagged and tagged[0].evals > max(h.evals for h in r.history if "energy" not in h.extra)
