@@ -4,8 +4,10 @@
 geometry numbers (the 15 colour numbers solved by least squares for every candidate), or over
 all 22 as the paper does (``colors="search"``). Multi-start: a seeded Sobol screening picks
 starting points that differ in wind speed and camera height (the paper's ambiguity), each gets a
-run of the search. The final decision rescoring the best distinct candidates with the full
-energy, which is what the result reports.
+run of the search. Then (except for the paper's cuckoo search) a refinement: the last
+``refine_share`` of the time continues with JADE on ``full-bf16``, the full energy with bf16
+convolutions, seeded with the best distinct cheap candidates. The final decision rescores the
+best distinct candidates with the full energy (float32), which is what the result reports.
 """
 
 from __future__ import annotations
