@@ -67,73 +67,96 @@ def _radial_tables(grid, patch, wind, sid, amp, spread):
     return kmax
 
 
-@nb.njit(cache=True)
-def _spectrum_row(xi, grid, patch, wind_dir, sid, omega0, t, amp, spread, kmax, cos_t, sin_t, iz, out):
-    """One row iz of the packed spectra (see packed_spectra)."""
-    dk = 2.0 * math.pi / patch
-    wx = math.cos(wind_dir)
-    wz = math.sin(wind_dir)
+@nb.njit(cache=True, inline="always")
+def _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos_t, sin_t, iz, ix, mirror, out):
+    """The packed spectra at (iz, ix); with ``mirror`` also at the cell of -k.
+
+    The fields are real, so their spectra are Hermitian: h(-k) = conj(h(k)), and every packed
+    value at -k follows from the same h, kx, kz with their signs flipped (exactly: only
+    negations). The caller asks for the mirror only where (-k) is another cell of the grid
+    whose wave vector is exactly -k (not on the Nyquist row or column)."""
     nt = amp.shape[0]
-    scale = (nt - 1) / kmax
     nz = iz if iz < grid // 2 else iz - grid
     kz = nz * dk
     mz = (grid - iz) % grid
+    nx = ix if ix < grid // 2 else ix - grid
+    kx = nx * dk
+    k = math.sqrt(kx * kx + kz * kz)
+    mx = (grid - ix) % grid
+    if k == 0.0:
+        for f in range(4):
+            out[f, iz, ix] = 0.0
+        return
+    cosphi = (kx * wx + kz * wz) / k
+    fi = k * scale
+    i0 = int(fi)
+    if i0 >= nt - 1:
+        i0 = nt - 2
+    tt = fi - i0
+    a = amp[i0] * (1.0 - tt) + amp[i0 + 1] * tt
+    d = spread[i0] * (1.0 - tt) + spread[i0 + 1] * tt
+    s = a * (1.0 + d * (2.0 * cosphi * cosphi - 1.0))
+    if s < 0.0:
+        s = 0.0
+    # S(-k) = S(k) for both spectra (cos^2 and cos 2phi spreading are even)
+    am = math.sqrt(s * 0.5) * dk * 0.7071067811865476
+    # omega = m * omega0 with a small integer m: the phase comes from a per-frame table
+    m = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
+    if m < cos_t.shape[0]:
+        c = cos_t[m]
+        sn = sin_t[m]
+    else:
+        c = math.cos(m * omega0 * t)
+        sn = math.sin(m * omega0 * t)
+    # h(k, t) = h0(k) e^{iwt} + conj(h0(-k)) e^{-iwt}, h0 = am * (xi_r + i xi_i)
+    xr = xi[iz, ix, 0]
+    xim = xi[iz, ix, 1]
+    yr = xi[mz, mx, 0]
+    yim = xi[mz, mx, 1]
+    hr = am * ((xr + yr) * c - (xim + yim) * sn)
+    hi = am * ((xr - yr) * sn + (xim - yim) * c)
+    ikx = kx / k
+    ikz = kz / k
+    # eta, Dx = -i kx/k h, Dz = -i kz/k h, eta_x = i kx h, eta_z = i kz h,
+    # Dxx = kx^2/k h, Dzz = kz^2/k h, Dxz = kx kz/k h; packed two real fields per complex
+    dxr = ikx * hi
+    dxi = -ikx * hr
+    dzr = ikz * hi
+    dzi = -ikz * hr
+    exr = -kx * hi
+    exi = kx * hr
+    ezr = -kz * hi
+    ezi = kz * hr
+    fxx = kx * ikx
+    fzz = kz * ikz
+    fxz = kx * ikz
+    out[0, iz, ix] = complex(hr - dxi, hi + dxr)
+    out[1, iz, ix] = complex(dzr - exi, dzi + exr)
+    out[2, iz, ix] = complex(ezr - fxx * hi, ezi + fxx * hr)
+    out[3, iz, ix] = complex(fzz * hr - fxz * hi, fzz * hi + fxz * hr)
+    if mirror:
+        # at -k: h -> (hr, -hi); ikx, ikz, kx, kz change sign; fxx, fzz, fxz do not
+        out[0, mz, mx] = complex(hr + dxi, -hi + dxr)
+        out[1, mz, mx] = complex(dzr + exi, -dzi + exr)
+        out[2, mz, mx] = complex(ezr + fxx * hi, -ezi + fxx * hr)
+        out[3, mz, mx] = complex(fzz * hr + fxz * hi, -fzz * hi + fxz * hr)
+
+
+@nb.njit(cache=True)
+def _spectrum_row(xi, grid, patch, wind_dir, sid, omega0, t, amp, spread, kmax, cos_t, sin_t, iz, out):
+    """Row iz of the packed spectra (see packed_spectra) and, for 0 < iz < grid / 2, its mirror
+    row grid - iz as well (the Hermitian half computed once)."""
+    dk = 2.0 * math.pi / patch
+    wx = math.cos(wind_dir)
+    wz = math.sin(wind_dir)
+    scale = (amp.shape[0] - 1) / kmax
+    half = grid // 2
+    pair = 0 < iz < half
     for ix in range(grid):
-        nx = ix if ix < grid // 2 else ix - grid
-        kx = nx * dk
-        k = math.sqrt(kx * kx + kz * kz)
-        if k == 0.0:
-            for f in range(4):
-                out[f, iz, ix] = 0.0
-            continue
-        mx = (grid - ix) % grid
-        cosphi = (kx * wx + kz * wz) / k
-        fi = k * scale
-        i0 = int(fi)
-        if i0 >= nt - 1:
-            i0 = nt - 2
-        tt = fi - i0
-        a = amp[i0] * (1.0 - tt) + amp[i0 + 1] * tt
-        d = spread[i0] * (1.0 - tt) + spread[i0 + 1] * tt
-        s = a * (1.0 + d * (2.0 * cosphi * cosphi - 1.0))
-        if s < 0.0:
-            s = 0.0
-        # S(-k) = S(k) for both spectra (cos^2 and cos 2phi spreading are even)
-        am = math.sqrt(s * 0.5) * dk * 0.7071067811865476
-        # omega = m * omega0 with a small integer m: the phase comes from a per-frame table
-        m = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
-        if m < cos_t.shape[0]:
-            c = cos_t[m]
-            sn = sin_t[m]
-        else:
-            c = math.cos(m * omega0 * t)
-            sn = math.sin(m * omega0 * t)
-        # h(k, t) = h0(k) e^{iwt} + conj(h0(-k)) e^{-iwt}, h0 = am * (xi_r + i xi_i)
-        xr = xi[iz, ix, 0]
-        xim = xi[iz, ix, 1]
-        yr = xi[mz, mx, 0]
-        yim = xi[mz, mx, 1]
-        hr = am * ((xr + yr) * c - (xim + yim) * sn)
-        hi = am * ((xr - yr) * sn + (xim - yim) * c)
-        ikx = kx / k
-        ikz = kz / k
-        # eta, Dx = -i kx/k h, Dz = -i kz/k h, eta_x = i kx h, eta_z = i kz h,
-        # Dxx = kx^2/k h, Dzz = kz^2/k h, Dxz = kx kz/k h; packed two real fields per complex
-        dxr = ikx * hi
-        dxi = -ikx * hr
-        dzr = ikz * hi
-        dzi = -ikz * hr
-        exr = -kx * hi
-        exi = kx * hr
-        ezr = -kz * hi
-        ezi = kz * hr
-        fxx = kx * ikx
-        fzz = kz * ikz
-        fxz = kx * ikz
-        out[0, iz, ix] = complex(hr - dxi, hi + dxr)
-        out[1, iz, ix] = complex(dzr - exi, dzi + exr)
-        out[2, iz, ix] = complex(ezr - fxx * hi, ezi + fxx * hr)
-        out[3, iz, ix] = complex(fzz * hr - fxz * hi, fzz * hi + fxz * hr)
+        # the Nyquist column's -k is itself modulo the grid, not a negated wave vector
+        _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos_t, sin_t, iz, ix, pair and ix != half, out)
+    if pair:
+        _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos_t, sin_t, grid - iz, half, False, out)
 
 
 @nb.njit(cache=True, parallel=True)
@@ -152,9 +175,10 @@ def _packed_spectra_batch(xi, grid, patches, winds, wind_dirs, sid, omega0, time
             # the exact same expression as the fallback, so table and fallback agree bit for bit
             cos_t[i, m] = math.cos(m * omega0 * times[i])
             sin_t[i, m] = math.sin(m * omega0 * times[i])
-    for r in nb.prange(b * grid):
-        i = r // grid
-        iz = r - i * grid
+    rows = grid // 2 + 1  # rows 0 .. grid/2; rows 1 .. grid/2 - 1 also fill their mirrors
+    for r in nb.prange(b * rows):
+        i = r // rows
+        iz = r - i * rows
         _spectrum_row(
             xi, grid, patches[i], wind_dirs[i], sid, omega0, times[i], amps[i], spreads[i], kmaxs[i], cos_t[i], sin_t[i], iz, out[i]
         )
