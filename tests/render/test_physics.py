@@ -10,7 +10,7 @@ import pytest
 
 from stillwave.render.kernel import _bilinear3, fresnel
 from stillwave.render.ocean import build_surface, height_field
-from stillwave.render.spectrum import G, KM, dispersion, quantised_omega, spectrum_grid
+from stillwave.render.spectrum import G, KM, SPECTRA, dispersion, quantised_omega, radial_factors, spectrum_grid, spectrum_value, wind_terms
 
 
 @pytest.mark.parametrize("spectrum", ["elfouhaily", "phillips"])
@@ -93,3 +93,17 @@ def test_no_wind_heights_scale_with_wind():
     e1 = height_field(64, 400.0, 3.0, 0.0, seed=0)[0].std()
     e2 = height_field(64, 400.0, 12.0, 0.0, seed=0)[0].std()
     assert e2 > 4 * e1
+
+
+@pytest.mark.parametrize("spectrum", sorted(SPECTRA))
+def test_radial_factors_reproduce_the_spectrum(spectrum):
+    # the renderer tabulates S(k, phi) = A(k) (1 + Delta(k) cos 2phi); the split must be exact
+    sid = SPECTRA[spectrum]
+    for wind in (1.5, 7.0, 25.0):
+        terms = wind_terms(wind, sid)
+        for k in (0.01, 0.3, 2.0, 40.0, 900.0):
+            a, d = radial_factors(k, terms, sid)
+            for cos_phi in (-1.0, -0.3, 0.0, 0.5, 1.0):
+                want = spectrum_value(k, cos_phi, wind, sid)
+                got = max(a * (1.0 + d * (2.0 * cos_phi * cos_phi - 1.0)), 0.0)
+                assert got == pytest.approx(want, rel=1e-12, abs=1e-300)

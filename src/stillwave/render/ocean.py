@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 import scipy.fft
 
-from .spectrum import SPECTRA, elfouhaily_radial, elfouhaily_wind_terms, quantised_omega, spectrum_value
+from .spectrum import SPECTRA, quantised_omega, radial_factors, wind_terms
 
 N_FIELDS = 5  # Dx, eta, Dz, sx, sz
 #: The steepest effective slope kept; folded (overturned) facets are clamped to it.
@@ -42,28 +42,18 @@ TABLE_SIZE = 1024
 
 @nb.njit(cache=True)
 def _radial_tables(grid, patch, wind, sid, amp, spread):
-    """Tabulate S's radial factor A(k) and directional spreading Delta(k) on [0, kmax].
-
-    S(k, phi) = A(k) * (1 + Delta(k) * cos 2phi) for Elfouhaily; for Phillips
-    S = A(k) * cos^2 phi, i.e. Delta = 1 with A halved. Tabulating against |k| costs a few
-    thousand spectrum evaluations per candidate instead of one per grid cell."""
+    """Tabulate S's radial factor A(k) and directional spreading Delta(k) on [0, kmax], with
+    S(k, phi) = A(k) * (1 + Delta(k) * cos 2phi) (spectrum.radial_factors). Tabulating against
+    |k| costs a thousand radial evaluations per candidate instead of one per grid cell."""
     n = amp.shape[0]
     kmax = math.sqrt(2.0) * math.pi * grid / patch * 1.0001
     amp[0] = 0.0
     spread[0] = 0.0
-    if sid == 0:
-        # the wind-only factors once, then A and Delta per radius (each evaluated once)
-        kp, cp, _ustar, alpham, am = elfouhaily_wind_terms(wind)
-        for i in range(1, n):
-            a, d = elfouhaily_radial(kmax * i / (n - 1), kp, cp, alpham, am)
-            amp[i] = a
-            spread[i] = d if a > 0.0 else 0.0
-    else:
-        for i in range(1, n):
-            # Phillips: S = A cos^2 phi = (A / 2) (1 + cos 2phi)
-            a = 0.5 * spectrum_value(kmax * i / (n - 1), 1.0, wind, sid)
-            amp[i] = a
-            spread[i] = 1.0 if a > 0.0 else 0.0
+    terms = wind_terms(wind, sid)  # the wind-only factors once per candidate
+    for i in range(1, n):
+        a, d = radial_factors(kmax * i / (n - 1), terms, sid)
+        amp[i] = a
+        spread[i] = d if a > 0.0 else 0.0
     return kmax
 
 

@@ -36,7 +36,7 @@ def dispersion(k: float, spectrum_id: int) -> float:
 
 @nb.njit(cache=True)
 def elfouhaily_wind_terms(wind: float):
-    """The factors of the Elfouhaily spectrum that depend on the wind only: (kp, cp, ustar, alpham, am)."""
+    """The factors of the Elfouhaily spectrum that depend on the wind only: (kp, cp, alpham, am)."""
     kp = G * (OMEGA_C / wind) ** 2
     cp = dispersion(kp, 0) / kp
     z0 = 3.7e-5 * wind * wind / G * (wind / cp) ** 0.9
@@ -46,7 +46,7 @@ def elfouhaily_wind_terms(wind: float):
     else:
         alpham = 0.01 * (1.0 + 3.0 * math.log(ustar / CM))
     am = 0.13 * ustar / CM
-    return kp, cp, ustar, alpham, am
+    return kp, cp, alpham, am
 
 
 @nb.njit(cache=True)
@@ -72,7 +72,7 @@ def elfouhaily(k: float, cos_phi: float, wind: float) -> float:
     """Elfouhaily et al. 1997 directional spectrum Psi(k, phi) / k, i.e. per dkx dkz."""
     if k <= 0.0:
         return 0.0
-    kp, cp, _ustar, alpham, am = elfouhaily_wind_terms(wind)
+    kp, cp, alpham, am = elfouhaily_wind_terms(wind)
     a, delta = elfouhaily_radial(k, kp, cp, alpham, am)
     cos2phi = 2.0 * cos_phi * cos_phi - 1.0
     return max(a * (1.0 + delta * cos2phi), 0.0)
@@ -88,6 +88,24 @@ def phillips(k: float, cos_phi: float, wind: float) -> float:
     return (PHILLIPS_ALPHA / math.pi) * k ** -4.0 * math.exp(-1.0 / (k * big_l) ** 2) * cos_phi * cos_phi * math.exp(
         -k * k * small_l * small_l
     )
+
+
+@nb.njit(cache=True)
+def wind_terms(wind: float, spectrum_id: int):
+    """The factors of a spectrum that depend on the wind only (a 4-tuple for radial_factors)."""
+    if spectrum_id == 0:
+        return elfouhaily_wind_terms(wind)
+    return wind, 0.0, 0.0, 0.0
+
+
+@nb.njit(cache=True)
+def radial_factors(k: float, terms, spectrum_id: int):
+    """(A, Delta) with S(k, phi) = A(k) (1 + Delta(k) cos 2phi), for k > 0 and either spectrum;
+    ``terms`` from wind_terms. The renderer tabulates A and Delta against |k|."""
+    if spectrum_id == 0:
+        return elfouhaily_radial(k, terms[0], terms[1], terms[2], terms[3])
+    # Phillips: S = P(k) cos^2 phi = (P(k) / 2) (1 + cos 2phi)
+    return 0.5 * phillips(k, 1.0, terms[0]), 1.0
 
 
 @nb.njit(cache=True)
