@@ -80,25 +80,20 @@ def _sample_shading(data, offsets, nlev, grid, patch, x, z, lod):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
-def _project(cam, x, y, z):
-    """World point -> (u, v, in_front) in normalised image coordinates."""
-    ry = y - cam[0]
-    cz = x * cam[3] + ry * cam[4] + z * cam[5]
+def _project_dir(cam, x, y, z):
+    """Vanishing point of a direction -> (u, v, in_front) in normalised image coordinates."""
+    cz = x * cam[3] + y * cam[4] + z * cam[5]
     if cz <= 1e-9:
         return 0.0, 0.0, False
     # cam[12], cam[13]: 0.5 / (tan_half * aspect), 0.5 / tan_half (one division per projection)
     ic = 1.0 / cz
-    return 0.5 + (x * cam[9] + ry * cam[10] + z * cam[11]) * ic * cam[12], 0.5 - (x * cam[6] + ry * cam[7] + z * cam[8]) * ic * cam[13], True
+    return 0.5 + (x * cam[9] + y * cam[10] + z * cam[11]) * ic * cam[12], 0.5 - (x * cam[6] + y * cam[7] + z * cam[8]) * ic * cam[13], True
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
-def _project_dir(cam, x, y, z):
-    """Vanishing point of a direction -> (u, v, in_front)."""
-    cz = x * cam[3] + y * cam[4] + z * cam[5]
-    if cz <= 1e-9:
-        return 0.0, 0.0, False
-    ic = 1.0 / cz
-    return 0.5 + (x * cam[9] + y * cam[10] + z * cam[11]) * ic * cam[12], 0.5 - (x * cam[6] + y * cam[7] + z * cam[8]) * ic * cam[13], True
+def _project(cam, x, y, z):
+    """World point -> (u, v, in_front): the direction from the camera at (0, h, 0) to it."""
+    return _project_dir(cam, x, y - cam[0], z)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -319,7 +314,7 @@ def _shade_row(
 
     Every phase is a loop whose iterations do not depend on each other, so the CPU overlaps the
     long per-pixel dependency chains (divide -> floor -> gather -> ...) of neighbouring pixels
-    instead of waiting on each; a pixel-at-a-time loop ran about twice as slow."""
+    instead of waiting on each (measured: a pixel-at-a-time loop cost about 20% more)."""
     hh = backdrop.shape[0]
     ww = backdrop.shape[1]
     cam = cams[fi]
@@ -506,9 +501,7 @@ def shade_frames(
 
 def row_stride(n_rows: int) -> int:
     """A stride coprime with n_rows, near n_rows / golden ratio (rows visited evenly spread)."""
-    import math as _m
-
     s = max(1, int(n_rows / 1.618033988749895))
-    while _m.gcd(s, n_rows) != 1:
+    while math.gcd(s, n_rows) != 1:
         s += 1
     return s

@@ -15,18 +15,7 @@ vec3 camRay(vec2 uv) {
   float b = (1.0 - 2.0 * uv.y) * uTanHalf;
   return normalize(uCamF + a * uCamR + b * uCamU);
 }
-// world point -> normalised image coordinates; false behind the camera
-bool projectPoint(vec3 p, out vec2 uv) {
-  vec3 rel = vec3(p.x, p.y - uCamH, p.z);
-  float cz = dot(rel, uCamF);
-  uv = vec2(0.0);
-  if (cz <= 1e-9) return false;
-  float sx = dot(rel, uCamR) / (cz * uTanHalf * uAspect);
-  float sy = dot(rel, uCamU) / (cz * uTanHalf);
-  uv = vec2((sx + 1.0) * 0.5, (1.0 - sy) * 0.5);
-  return true;
-}
-// vanishing point of a direction
+// vanishing point of a direction -> normalised image coordinates; false behind the camera
 bool projectDir(vec3 d, out vec2 uv) {
   float cz = dot(d, uCamF);
   uv = vec2(0.0);
@@ -35,5 +24,9 @@ bool projectDir(vec3 d, out vec2 uv) {
   float sy = dot(d, uCamU) / (cz * uTanHalf);
   uv = vec2((sx + 1.0) * 0.5, (1.0 - sy) * 0.5);
   return true;
+}
+// world point: the direction from the camera at (0, h, 0) to it
+bool projectPoint(vec3 p, out vec2 uv) {
+  return projectDir(vec3(p.x, p.y - uCamH, p.z), uv);
 }
 `;
