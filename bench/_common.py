@@ -57,6 +57,20 @@ def timed(fn, *, warmup: int = 1, runs: int = 5) -> dict:
     }
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident memory (MB). VmHWM, not ru_maxrss: Linux carries ru_maxrss
+    over exec, so a child started from a large parent would report the parent's peak."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def emit(result: dict, name: str) -> None:
     out = REPO / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)

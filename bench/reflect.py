@@ -21,7 +21,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import subprocess
 import sys
 import tempfile
@@ -32,6 +31,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
+sys.path.insert(0, str(REPO / "bench"))
+from _common import peak_rss_mb  # noqa: E402
 
 BLUR_SIGMAS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
 
@@ -146,18 +147,6 @@ def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
     return img, mask
 
 
-def _peak_rss_mb() -> float:
-    """This process's peak resident memory. VmHWM, not ru_maxrss: Linux carries ru_maxrss over
-    exec, so a child forked from a large parent would report the parent's peak."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
 def child(w: int, h: int, repeat: int, weights: str | None) -> None:
     import torch
 
@@ -174,7 +163,7 @@ def child(w: int, h: int, repeat: int, weights: str | None) -> None:
         tex = predict_reflection(img, mask, net)
         times.append(time.perf_counter() - t0)
     assert tex.shape == (h, w, 3)
-    rss = _peak_rss_mb()
+    rss = peak_rss_mb()
     print(json.dumps({"times": times, "peak_rss_mb": rss, "threads": torch.get_num_threads(), "water_fraction": float((mask >= 128).mean())}))
 
 

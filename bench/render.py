@@ -13,14 +13,13 @@ peak_rss_mb_4032x3024: peak memory of a process rendering one 4032x3024 frame (<
 from __future__ import annotations
 
 import argparse
-import resource
 import subprocess
 import sys
 
 import numpy as np
 
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
-from _common import SHARED, emit, machine, timed  # noqa: E402
+from _common import SHARED, emit, machine, peak_rss_mb, timed  # noqa: E402
 
 
 def _scene(width: int, height: int):
@@ -86,7 +85,7 @@ def child_4k() -> None:
     images, _ = _scene(4032, 3024)
     img = render_frame(images, Params(), 1.0, settings=RenderSettings(grid=512))
     assert img.shape == (3024, 4032, 3)
-    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
+    print(peak_rss_mb())
 
 
 def bench_memory() -> dict:

@@ -32,6 +32,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
+sys.path.insert(0, str(REPO / "bench"))
+from _common import peak_rss_mb  # noqa: E402
 SHARED = REPO / ".." / "shared"
 TFLITE = SHARED / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
 PHOTOS = SHARED / "photos"
@@ -104,46 +106,21 @@ def score(net, comps, photos) -> dict:
 
 def importer_agreement() -> dict | None:
     try:
-        from ai_edge_litert.interpreter import Interpreter
+        import ai_edge_litert.interpreter  # noqa: F401
     except ImportError:
         return None
-    import torch
-    from PIL import Image
-
     from stillwave.io import load_photo
     from stillwave.segment.build import build_ade20k
+    from stillwave.segment.tflite_import import RuntimeComparison
 
-    net = build_ade20k(TFLITE)
-    it = Interpreter(model_path=str(TFLITE), num_threads=1)
-    it.allocate_tensors()
-    ii, oi = it.get_input_details()[0]["index"], it.get_output_details()[0]["index"]
+    cmp = RuntimeComparison(build_ade20k(TFLITE), TFLITE)
     per = {}
     for p in sorted(PHOTOS.iterdir()):
         if p.suffix.lower() not in (".jpg", ".png"):
             continue
-        im = np.asarray(Image.fromarray(load_photo(p)).resize((512, 512), Image.BILINEAR))
-        it.set_tensor(ii, im[None])
-        it.invoke()
-        ref = it.get_tensor(oi)[0]
-        x = torch.from_numpy((im.astype(np.float32) - 128) / 128).permute(2, 0, 1)[None]
-        with torch.inference_mode():
-            ours = net.upsample(net(x), (512, 512))[0].argmax(0).numpy()
+        _, ours, ref = cmp.compare(load_photo(p))
         per[p.name] = float((ours == ref).mean())
     return {"mean": float(np.mean(list(per.values()))), "min": float(min(per.values())), "per_photo": per}
-
-
-def _peak_rss_mb() -> float:
-    """This process's peak resident memory. VmHWM, not ru_maxrss: Linux carries ru_maxrss over
-    exec, so the timing child (forked from the scoring parent) could report the parent's peak."""
-    import resource
-
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def _timing_child(photo_path: str, runs: int) -> None:
@@ -172,7 +149,7 @@ def _timing_child(photo_path: str, runs: int) -> None:
         patches = r.patches
     print(json.dumps({"seconds": secs, "cpu_seconds": cpu, "patches": patches, "loadavg": os.getloadavg()[0],
                       "backend": pred.backend, "threads": pred.threads, "warmup_seconds": warm[0], "warmup_cpu_seconds": warm[1],
-                      "peak_rss_mb": _peak_rss_mb()}))
+                      "peak_rss_mb": peak_rss_mb()}))
 
 
 def main() -> int:
