@@ -54,29 +54,20 @@ def test_rejects_a_file_that_is_not_tflite(tmp_path):
 
 @pytest.mark.slow
 def test_class_map_agrees_with_tflite_runtime(tflite_path, photo_paths):
-    litert = pytest.importorskip("ai_edge_litert.interpreter", reason="PyPI ai-edge-litert (dev extra) is not installed")
+    pytest.importorskip("ai_edge_litert.interpreter", reason="PyPI ai-edge-litert (dev extra) is not installed")
     import torch
-    from PIL import Image
 
     from stillwave.io import load_photo
     from stillwave.segment.build import build_ade20k
-    from stillwave.segment.tflite_import import simulate_activation_quantization
+    from stillwave.segment.tflite_import import RuntimeComparison, simulate_activation_quantization
 
     net = build_ade20k(tflite_path)
     _, facts = state_dict_from_tflite(tflite_path)
     s, z = facts["act_quant"]["classifier"]
-    it = litert.Interpreter(model_path=str(tflite_path), num_threads=1)
-    it.allocate_tensors()
-    ii, oi = it.get_input_details()[0]["index"], it.get_output_details()[0]["index"]
+    cmp = RuntimeComparison(net, tflite_path)
     agree, agree_q = [], []
     for p in photo_paths:
-        im = np.asarray(Image.fromarray(load_photo(p)).resize((512, 512), Image.BILINEAR))
-        it.set_tensor(ii, im[None])
-        it.invoke()
-        ref = it.get_tensor(oi)[0]
-        x = torch.from_numpy((im.astype(np.float32) - 128) / 128).permute(2, 0, 1)[None]
-        with torch.inference_mode():
-            ours = net.upsample(net(x), (512, 512))[0].argmax(0).numpy()
+        x, ours, ref = cmp.compare(load_photo(p))
         agree.append(float((ours == ref).mean()))
         # The same weights with every activation rounded to the graph's uint8 grid.
         hooks = simulate_activation_quantization(net, facts)

@@ -311,3 +311,38 @@ class _Restore:
 
     def remove(self):
         setattr(self.obj, self.attr, self.value)
+
+
+#: Side of the square input on which the rebuilt network is compared with the TFLite runtime.
+AGREEMENT_SIZE = 512
+
+
+class RuntimeComparison:
+    """The rebuilt network and the TFLite runtime (PyPI ``ai-edge-litert``) on the same photos.
+
+    ``compare(photo)`` -> (net input (1, 3, S, S) tensor, our class map (S, S), the runtime's
+    class map (S, S)) for the photo resized to S = AGREEMENT_SIZE; the test and
+    bench/segment.py measure the agreement with it."""
+
+    def __init__(self, net, tflite_path: str | Path):
+        from ai_edge_litert.interpreter import Interpreter
+
+        self.net = net
+        self.interpreter = Interpreter(model_path=str(tflite_path), num_threads=1)
+        self.interpreter.allocate_tensors()
+        self._in = self.interpreter.get_input_details()[0]["index"]
+        self._out = self.interpreter.get_output_details()[0]["index"]
+
+    def compare(self, photo: np.ndarray):
+        import torch
+        from PIL import Image
+
+        s = AGREEMENT_SIZE
+        im = np.asarray(Image.fromarray(photo).resize((s, s), Image.BILINEAR))
+        self.interpreter.set_tensor(self._in, im[None])
+        self.interpreter.invoke()
+        ref = self.interpreter.get_tensor(self._out)[0]
+        x = torch.from_numpy((im.astype(np.float32) - 128) / 128).permute(2, 0, 1)[None]
+        with torch.inference_mode():
+            ours = self.net.upsample(self.net(x), (s, s))[0].argmax(0).numpy()
+        return x, ours, ref
