@@ -115,6 +115,51 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
     return files
 
 
+def mine_composites(cache: Path, pools: list[tuple[list[Path], int]], photos: list[Path], net, *, keep: int,
+                    per_photo: float) -> list[Path]:
+    """Hard-example mining: score candidate training composites with `net` (the full
+    pipeline, as the bench scores) and keep the `keep` with the lowest IoU, at most a share
+    `per_photo` of them from any one sky/shore photo (so one photo cannot fill the set).
+    pools: (files, seed) of each make_composites call (the seed recovers each file's photo).
+    Only training photos are involved; held-out composites are never looked at. The
+    selection (file, photo, IoU) is written to CACHE/mined.json; cached like the rest."""
+    from .infer import NetPredictor, water_probability
+
+    rec_f = cache / "mined.json"
+    if rec_f.exists():
+        rec = json.loads(rec_f.read_text())
+        return [Path(r["file"]) for r in rec["kept"]]
+    pred = NetPredictor(net, threads=1)
+    scored = []
+    t0 = time.time()
+    for files, seed in pools:
+        for i, f in enumerate(files):
+            k = int(np.random.default_rng([seed, i]).integers(len(photos)))  # as make_composites drew it
+            z = np.load(f)
+            lab = z["label"]
+            m = water_probability(z["image"], pred).mask >= 128
+            valid = lab != 255
+            g = (lab == 1) & valid
+            u = int((m & valid | g).sum())
+            iou = float((m & g).sum() / u) if u else 1.0
+            scored.append((iou, str(f), str(photos[k])))
+        _log(f"mined {len(scored)} candidates ({time.time() - t0:.0f} s)")
+    scored.sort()
+    cap = max(1, int(per_photo * keep))
+    kept, per = [], {}
+    for iou, f, ph in scored:
+        if len(kept) >= keep:
+            break
+        if per.get(ph, 0) < cap:
+            kept.append({"file": f, "photo": ph, "iou": iou})
+            per[ph] = per.get(ph, 0) + 1
+    rec = {"candidates": len(scored), "kept": kept, "candidate_mean_iou": float(np.mean([s[0] for s in scored])),
+           "kept_mean_iou": float(np.mean([r["iou"] for r in kept])), "per_photo": per}
+    rec_f.write_text(json.dumps(rec, indent=1) + "\n")
+    _log(f"kept {len(kept)} of {len(scored)} (IoU {rec['kept_mean_iou']:.3f}; all {rec['candidate_mean_iou']:.3f})")
+    return [Path(r["file"]) for r in kept]
+
+
 # --- stage 3: training -----------------------------------------------------------------------
 class Sampler:
     """Random crops with flips and mild colour jitter from cached (image, label) pairs."""
@@ -235,6 +280,21 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
     return ckpt
 
 
+def _init_checkpoint(ckpt: Path, src: Path, average: Path | None, w: float) -> None:
+    """A new run's starting checkpoint: `src` (weights, step, optimiser state and schedule),
+    its weights optionally averaged with `average`'s (weight w), e.g. the shipped "soup"."""
+    import torch
+
+    st = torch.load(src, weights_only=False)
+    if average is not None:
+        other = torch.load(average, weights_only=False)["net"]
+        st["net"] = {k: ((1.0 - w) * v.float() + w * other[k].float()) if v.is_floating_point() else v
+                     for k, v in st["net"].items()}
+    st["init"] = {"from": str(src), "average": str(average) if average else None, "average_weight": w if average else None}
+    torch.save(st, ckpt)
+    _log(f"initialised {ckpt} from {src}" + (f" averaged with {average} (weight {w})" if average else ""))
+
+
 # --- stage 4: export -------------------------------------------------------------------------
 def _git_commit() -> tuple[str, bool]:
     """HEAD and whether the segmentation code differs from it."""
@@ -308,6 +368,18 @@ def main(argv: list[str] | None = None) -> int:
                     help="extra training composites with hazy / recoloured dry land (data.augment_dry)")
     ap.add_argument("--haze", type=float, default=0.6, help="share of the --augmented composites with haze")
     ap.add_argument("--recolour", type=float, default=0.4, help="share of the --augmented composites recoloured")
+    ap.add_argument("--mine", type=int, default=0,
+                    help="hard-example mining: N candidate composites (half plain, half with --haze, new seeds), scored by --mine-weights")
+    ap.add_argument("--mine-keep", type=int, default=300, help="mining: how many of the hardest candidates to train on")
+    ap.add_argument("--mine-per-photo", type=float, default=0.15, help="mining: largest share of the kept ones from one photo")
+    ap.add_argument("--mine-repeat", type=int, default=3, help="mining: each kept composite counts this many times in the synthetic pool")
+    ap.add_argument("--mine-weights", type=Path, default=None,
+                    help="mining: safetensors file of the network that scores the candidates (default: the shipped weights)")
+    ap.add_argument("--init-from", type=Path, default=None,
+                    help="a new CACHE with no checkpoint starts from this checkpoint file (its step and optimiser state)")
+    ap.add_argument("--init-average", type=Path, default=None,
+                    help="with --init-from: start from the average of its weights and this checkpoint's (--init-average-weight)")
+    ap.add_argument("--init-average-weight", type=float, default=0.5, help="with --init-average: that checkpoint's weight")
     ap.add_argument("--restart", action="store_true",
                     help="resuming a checkpoint: start a new cosine cycle from its step to --max-steps")
     ap.add_argument("--average-with", type=Path, default=None,
@@ -340,6 +412,18 @@ def main(argv: list[str] | None = None) -> int:
             synth += make_composites(a.cache, f"augmented_h{a.haze:g}_r{a.recolour:g}", a.augmented, syn_src,
                                      size=a.size, seed=a.seed + 2000,
                                      water=water, haze=a.haze, recolour=a.recolour)
+        if a.mine:
+            from .build import build_water
+
+            half = a.mine // 2
+            pools = [(make_composites(a.cache, "mine_plain", half, syn_src, size=a.size, seed=a.seed + 3000, water=water), a.seed + 3000),
+                     (make_composites(a.cache, f"mine_h{a.haze:g}", a.mine - half, syn_src, size=a.size, seed=a.seed + 4000,
+                                      water=water, haze=a.haze), a.seed + 4000)]
+            mined = mine_composites(a.cache, pools, syn_src, build_water(a.mine_weights), keep=a.mine_keep,
+                                    per_photo=a.mine_per_photo)
+            synth += mined * a.mine_repeat
+    if a.init_from is not None and not (a.cache / "checkpoint.pt").exists() and a.stage in ("all", "train"):
+        _init_checkpoint(a.cache / "checkpoint.pt", a.init_from, a.init_average, a.init_average_weight)
     if a.stage in ("all", "train"):
         train(a.cache, a.tflite, real, synth, minutes=a.minutes, max_steps=a.max_steps, batch=a.batch, crop=a.crop,
               lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed, restart=a.restart)
@@ -349,6 +433,13 @@ def main(argv: list[str] | None = None) -> int:
                                       "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
                                       "threads": 1, "commit": start_commit,
+                                      **({"mined": {"candidates": a.mine, "kept": a.mine_keep, "per_photo": a.mine_per_photo,
+                                                    "repeat": a.mine_repeat, "scored_by": str(a.mine_weights or "shipped weights"),
+                                                    "seeds": [a.seed + 3000, a.seed + 4000]}} if a.mine else {}),
+                                      **({"init_from": {"checkpoint": str(a.init_from), "averaged_with": str(a.init_average)
+                                                        if a.init_average else None,
+                                                        "its_weight": a.init_average_weight if a.init_average else None}}
+                                         if a.init_from else {}),
                                       "average": (a.average_with, a.average_weight) if a.average_with else None})
     return 0
 
