@@ -372,7 +372,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="hard-example mining: N candidate composites (half plain, half with --haze, new seeds), scored by --mine-weights")
     ap.add_argument("--mine-keep", type=int, default=300, help="mining: how many of the hardest candidates to train on")
     ap.add_argument("--mine-per-photo", type=float, default=0.15, help="mining: largest share of the kept ones from one photo")
-    ap.add_argument("--mine-repeat", type=int, default=3, help="mining: each kept composite counts this many times in the synthetic pool")
+    ap.add_argument("--mine-repeat", type=int, default=2, help="mining: extra copies of each kept composite in the synthetic pool (all candidates are in it once)")
     ap.add_argument("--mine-weights", type=Path, default=None,
                     help="mining: safetensors file of the network that scores the candidates (default: the shipped weights)")
     ap.add_argument("--init-from", type=Path, default=None,
@@ -421,7 +421,8 @@ def main(argv: list[str] | None = None) -> int:
                                       water=water, haze=a.haze), a.seed + 4000)]
             mined = mine_composites(a.cache, pools, syn_src, build_water(a.mine_weights), keep=a.mine_keep,
                                     per_photo=a.mine_per_photo)
-            synth += mined * a.mine_repeat
+            # All candidates are new training data; the hardest count 1 + --mine-repeat times.
+            synth += [f for files, _ in pools for f in files] + mined * a.mine_repeat
     if a.init_from is not None and not (a.cache / "checkpoint.pt").exists() and a.stage in ("all", "train"):
         _init_checkpoint(a.cache / "checkpoint.pt", a.init_from, a.init_average, a.init_average_weight)
     if a.stage in ("all", "train"):
