@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from stillwave.segment.data import IGNORE, make_composite, pseudo_label, random_params
 
@@ -54,3 +55,35 @@ def test_dry_land_augmentation():
     assert h[0].mean() > 4 * h[-1].mean() and (h[0, :, 2] >= h[0, :, 0]).all()
     r = augment_dry(sky, np.random.default_rng(0), recolour=1.0)
     assert r.shape == sky.shape and r.dtype == np.uint8 and not np.array_equal(r, sky)
+
+
+def test_mining_keeps_the_hardest_composites_with_a_cap_per_photo(tmp_path):
+    import json
+
+    from stillwave.segment.train import mine_composites
+
+    # Six 64x64 composites: water fills the lowest `n` rows; the predictor calls the lower
+    # half water. Two sky photos, drawn per composite as make_composites draws them.
+    files, seed = [], 5
+    for i, n in enumerate([32, 8, 60, 30, 4, 40]):
+        lab = np.zeros((64, 64), np.uint8)
+        lab[64 - n:] = 1
+        f = tmp_path / f"{i:05d}.npz"
+        np.savez(f, image=np.zeros((64, 64, 3), np.uint8), label=lab)
+        files.append(f)
+    photos = [tmp_path / "a.jpg", tmp_path / "b.jpg"]
+
+    def lower_half(batch):
+        p = np.zeros(batch.shape[:3], np.float32)
+        p[:, 32:64] = 1.0  # 64x64 composites are padded into a 512 patch at the top-left
+        return p
+
+    kept = mine_composites(tmp_path, [(files, seed)], photos, lower_half, keep=4, per_photo=0.5)
+    rec = json.loads((tmp_path / "mined.json").read_text())
+    # IoUs 1, 0.25, 0.53, 0.94, 0.125, 0.8; seed 5 draws photo b for all but composite 1, so
+    # b may give only 2 of the 4: the hardest two of b (4, 2) and a's one (1); 5 is left out.
+    assert kept == [files[4], files[1], files[2]] and rec["candidates"] == 6
+    assert [r["iou"] for r in rec["kept"]] == pytest.approx([4 / 32, 8 / 32, 32 / 60], abs=0.02)
+    assert rec["per_photo"] == {str(photos[1]): 2, str(photos[0]): 1}
+    # Cached: a second call returns the same selection without scoring.
+    assert mine_composites(tmp_path, [(files, seed)], photos, None, keep=4, per_photo=0.5) == kept

@@ -115,21 +115,21 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
     return files
 
 
-def mine_composites(cache: Path, pools: list[tuple[list[Path], int]], photos: list[Path], net, *, keep: int,
+def mine_composites(cache: Path, pools: list[tuple[list[Path], int]], photos: list[Path], predict, *, keep: int,
                     per_photo: float) -> list[Path]:
-    """Hard-example mining: score candidate training composites with `net` (the full
-    pipeline, as the bench scores) and keep the `keep` with the lowest IoU, at most a share
+    """Hard-example mining: score candidate training composites with `predict` (an
+    infer.Predictor, e.g. NetPredictor of the current weights; the full pipeline, as the
+    bench scores) and keep the `keep` with the lowest IoU, at most a share
     `per_photo` of them from any one sky/shore photo (so one photo cannot fill the set).
     pools: (files, seed) of each make_composites call (the seed recovers each file's photo).
     Only training photos are involved; held-out composites are never looked at. The
     selection (file, photo, IoU) is written to CACHE/mined.json; cached like the rest."""
-    from .infer import NetPredictor, water_probability
+    from .infer import water_probability
 
     rec_f = cache / "mined.json"
     if rec_f.exists():
         rec = json.loads(rec_f.read_text())
         return [Path(r["file"]) for r in rec["kept"]]
-    pred = NetPredictor(net, threads=1)
     scored = []
     t0 = time.time()
     for files, seed in pools:
@@ -137,7 +137,7 @@ def mine_composites(cache: Path, pools: list[tuple[list[Path], int]], photos: li
             k = int(np.random.default_rng([seed, i]).integers(len(photos)))  # as make_composites drew it
             z = np.load(f)
             lab = z["label"]
-            m = water_probability(z["image"], pred).mask >= 128
+            m = water_probability(z["image"], predict).mask >= 128
             valid = lab != 255
             g = (lab == 1) & valid
             u = int((m & valid | g).sum())
@@ -414,12 +414,13 @@ def main(argv: list[str] | None = None) -> int:
                                      water=water, haze=a.haze, recolour=a.recolour)
         if a.mine:
             from .build import build_water
+            from .infer import NetPredictor
 
             half = a.mine // 2
             pools = [(make_composites(a.cache, "mine_plain", half, syn_src, size=a.size, seed=a.seed + 3000, water=water), a.seed + 3000),
                      (make_composites(a.cache, f"mine_h{a.haze:g}", a.mine - half, syn_src, size=a.size, seed=a.seed + 4000,
                                       water=water, haze=a.haze), a.seed + 4000)]
-            mined = mine_composites(a.cache, pools, syn_src, build_water(a.mine_weights), keep=a.mine_keep,
+            mined = mine_composites(a.cache, pools, syn_src, NetPredictor(build_water(a.mine_weights), threads=1), keep=a.mine_keep,
                                     per_photo=a.mine_per_photo)
             # All candidates are new training data; the hardest count 1 + --mine-repeat times.
             synth += [f for files, _ in pools for f in files] + mined * a.mine_repeat
