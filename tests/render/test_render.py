@@ -166,3 +166,63 @@ def test_water_coverage_sees_the_horizon(make_synthetic_scene):
     c = render_components(s, up, 0.0, size=s.size, settings=RenderSettings(grid=32))
     water = mask >= 128
     assert abs(float((c.alpha[water] > 0).mean()) - cov) < 0.05
+
+
+def test_wall_reach_bounds_every_wall_foot(make_synthetic_scene):
+    """The farthest foot wall_reach reports is never nearer than a foot the march can compute
+    (any u inside a wall's column, its footing read from the march map)."""
+    from stillwave.render.camera import MARCH_OFFSET
+    from stillwave.render.kernel import FAR_WALL, wall_reach
+
+    photo, mask, refl = make_synthetic_scene(96, 64, shore=0.5)
+    mask[20:32, 40:60] = 0  # an island: walls with a second footing in those columns
+    s = SceneImages.from_arrays(photo, mask, refl)
+    rng = np.random.default_rng(3)
+    ps = [Params.from_unit(rng.random(22)) for _ in range(24)]
+    cams = np.stack([Camera.from_params(p, s.aspect).packed() for p in ps])
+    reach = np.empty(len(ps))
+    wall_reach(cams, s.footings, s.march.shape[1], reach)
+    hgt, wid = s.march.shape
+    ys, xs = np.nonzero((s.march < 0) & (-s.march.astype(np.float64) - MARCH_OFFSET <= 2.0))
+    yb = -s.march[ys, xs].astype(np.float64) - MARCH_OFFSET
+    for c, r in zip(cams, reach):
+        u = (xs + rng.random(len(xs))) / wid
+        a = (2 * u - 1) * c[1] * c[2]
+        b = yb * c[1]
+        wx, wy, wz = (c[3 + k] + a * c[9 + k] + b * c[6 + k] for k in range(3))
+        below = wy < -1e-9
+        d = np.where(below, c[0] / np.where(below, -wy, 1.0) * np.hypot(wx, wz), FAR_WALL)
+        assert np.minimum(d, FAR_WALL).max() <= r
+    assert (reach < FAR_WALL).any()  # the bound is not vacuous on this scene
+
+
+def test_skipping_unreachable_walls_changes_no_pixel(make_synthetic_scene):
+    """Rays that no wall can stop skip the march (kernel.reflect_lookup); with the skip disabled
+    (an infinite reach) every frame is the same, bit for bit. Rough water seen from low cameras
+    over a near shore: about 15% of the rays skip here (counted when the test was written)."""
+    from stillwave.render import _backdrop, _prepare, _window
+    from stillwave.render.kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, shade_frames
+
+    photo, mask, refl = make_synthetic_scene(96, 64, shore=0.7)
+    s = SceneImages.from_arrays(photo, mask, refl)
+    rng = np.random.default_rng(5)
+    n = 12
+    ps = [
+        Params.from_unit(rng.random(22)).replace(windspeed=float(w), height=float(h), angle=float(a))
+        for w, h, a in zip(rng.uniform(18, 30, n), rng.uniform(2, 4, n), rng.uniform(70, 92, n))
+    ]
+    st = RenderSettings(grid=64)
+    win = (0.0, 0.6, 1.0, 1.0)
+    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(ps, 0.7, s, st)
+    assert reach.max() < 100.0  # every camera's walls are near: the bound can bite
+    outs = []
+    for rc in (reach, np.full_like(reach, np.inf)):
+        out = np.empty((n, 48, 48, 3), np.uint8)
+        shade_frames(
+            cams, rc, pyr, offsets, nlev, st.grid, patches, lams, shc, ocs, _window(win),
+            s.march, s.reflection, _backdrop(s, win, 48, 48), st.march_steps,
+            FRESNEL_MODES[st.fresnel], 0.0, 0, row_stride(48), out, np.empty((1, 1, 1, N_COMPONENTS), np.float32),
+        )
+        outs.append(out)
+    np.testing.assert_array_equal(outs[0], outs[1])
+    assert np.array_equal(outs[0], render_batch(s, ps, 0.7, size=(48, 48), window=win, settings=st))

@@ -15,8 +15,8 @@ from typing import Sequence
 import numpy as np
 
 from ..params import Params
-from .camera import Camera, march_map
-from .kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, sample_backdrop, shade_frames
+from .camera import Camera, march_map, wall_footings
+from .kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, sample_backdrop, shade_frames, wall_reach
 from .ocean import SurfacePyramid, _fields_and_mips_batch, ocean_fields, packed_spectra_batch, pyramid_layout
 from .spectrum import SPECTRA
 
@@ -81,12 +81,15 @@ class SceneImages:
     march:      (H, W) float32 map the reflection march reads (camera.march_map): on water the
                 distance in pixels to the nearest non-water pixel, so the march can skip open
                 water exactly; elsewhere the wall proxy's footing (camera.boundary_map), negated
+    footings:   (K, 2) float64, the march map's distinct (column, footing) pairs
+                (camera.wall_footings): how far the walls can stand, per camera
     """
 
     photo: np.ndarray
     mask: np.ndarray
     reflection: np.ndarray
     march: np.ndarray = field(repr=False)
+    footings: np.ndarray = field(repr=False)
     _backdrops: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
@@ -100,7 +103,8 @@ class SceneImages:
         if refl.shape != photo.shape:
             raise ValueError(f"reflection is {refl.shape[1::-1]} but the photo is {photo.shape[1::-1]}")
         mask = np.ascontiguousarray(mask)
-        return cls(photo=photo, mask=mask, reflection=refl, march=march_map(mask))
+        march = march_map(mask)
+        return cls(photo=photo, mask=mask, reflection=refl, march=march, footings=wall_footings(march))
 
     @property
     def aspect(self) -> float:
@@ -173,10 +177,12 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
     pyr = np.empty((b, total), dtype=np.float32)
     _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, pyr)
     cams = np.stack([Camera.from_params(p, images.aspect).packed() for p in params_list])
+    reach = np.empty(b, dtype=np.float64)
+    wall_reach(cams, images.footings, images.march.shape[1], reach)
     patches = np.array([p.patch_size for p in params_list], dtype=np.float64)
     shc = np.stack([p.sh for p in params_list])
     ocs = np.stack([p.water_color for p in params_list])
-    return cams, pyr, offsets, nlev, patches, lams, shc, ocs
+    return cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs
 
 
 def _backdrop(images: SceneImages, window: Sequence[float], w: int, h: int) -> np.ndarray:
@@ -222,13 +228,13 @@ def render_batch(
     if len(params_list) == 0:
         raise ValueError("render_batch needs at least one parameter set")
     w, h = _size(size, images)
-    cams, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
+    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
     out = np.empty((len(params_list), h, w, 3), dtype=np.uint8)
     dummy = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
     shade_frames(
-        cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
+        cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
         images.march, images.reflection, _backdrop(images, window, w, h),
-        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, row_stride(len(params_list) * h),
+        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, row_stride(h),
         out, dummy,
     )
     return out
@@ -258,11 +264,11 @@ def render_components(
 ) -> Components:
     """The shading inputs of one frame (see :class:`Components`)."""
     w, h = _size(size, images)
-    cams, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare([params], t, images, settings)
+    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare([params], t, images, settings)
     comps = np.empty((1, h, w, N_COMPONENTS), dtype=np.float32)
     dummy = np.empty((1, 1, 1, 3), dtype=np.uint8)
     shade_frames(
-        cams, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
+        cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
         images.march, images.reflection, _backdrop(images, window, w, h),
         settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, row_stride(h), dummy, comps,
     )

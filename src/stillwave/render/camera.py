@@ -136,3 +136,17 @@ def march_map(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
     b = boundary_map(mask, threshold)
     d = water_distance(mask, threshold)
     return np.where(mask >= threshold, d, -(MARCH_OFFSET + b)).astype(np.float32)
+
+
+def wall_footings(march: np.ndarray) -> np.ndarray:
+    """(K, 2) float64: every distinct (column, footing) of the march map's wall proxies.
+
+    A column's walls are the non-water pixels with water below them; their footing is the NDC y
+    of that boundary, read exactly as the kernel reads it (from the float32 map). Per camera,
+    kernel.wall_reach turns these into the farthest wall foot, so the march can skip rays that
+    no wall can stop."""
+    yb = -march.astype(np.float64) - MARCH_OFFSET
+    ys, xs = np.nonzero((march < 0.0) & (yb <= 2.0))
+    if len(xs) == 0:
+        return np.zeros((0, 2), dtype=np.float64)
+    return np.unique(np.stack([xs.astype(np.float64), yb[ys, xs]], axis=1), axis=0)

@@ -172,9 +172,10 @@ def fresnel(cos_i, mode):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
-def reflect_lookup(cam, mmap, px, py, pz, rx, ry, rz, steps):
+def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
     """Paper §5 steps 1-4: texture coordinate (u, v) of the reflection of ray P + t r, and whether
-    a wall was hit (False = closest-texel fallback)."""
+    a wall was hit (False = closest-texel fallback). reach: no wall foot of this camera is
+    farther than this from the camera's foot (wall_reach)."""
     u0, v0, ok0 = _project(cam, px, py, pz)
     if not ok0:
         return 0.5, 0.5, False
@@ -208,8 +209,20 @@ def reflect_lookup(cam, mmap, px, py, pz, rx, ry, rz, steps):
         smax = min(smax, (1.0 - v0) / dv)
     elif dv < -1e-12:
         smax = min(smax, -v0 / dv)
+    rh2 = rx * rx + rz * rz
     if smax > 0.0 and smax < 1e29:
-        rh2 = rx * rx + rz * rz
+        # A wall counts only where the ray meets it ahead (tc > 0) and above the water plane
+        # (cy = py + tc ry > 0): tc > tmin. Every foot F lies within reach of the camera's foot,
+        # so tc rh2 = (F - P).r_h <= reach |r_h| - P.r_h; where even that bound fails, every wall
+        # test of the march would fail: skip to the fallback (the same result, without the
+        # march; rays that miss all walls were three quarters of the wall tests)
+        if py < 0.0:
+            tmin = -py / ry if ry > 0.0 else 1e300
+        else:
+            tmin = 0.0
+        if reach * math.sqrt(rh2) - (px * rx + pz * rz) <= rh2 * tmin:
+            smax = -1.0
+    if smax > 0.0 and smax < 1e29:
         mh, mw = mmap.shape
         # length of one step in mask pixels, for skipping open water with the distance map
         ds = smax / steps
@@ -282,6 +295,41 @@ def reflect_lookup(cam, mmap, px, py, pz, rx, ry, rz, steps):
     return _clamp01(u0), _clamp01(v0), False
 
 
+@nb.njit(cache=True, error_model="numpy", fastmath=True)
+def wall_reach(cams, footings, map_width, out):
+    """out[i]: an upper bound of the distance from camera i's foot to any wall foot its march can
+    compute (FAR_WALL where a wall stands at the horizon), from the march map's distinct
+    (column, footing) pairs (camera.wall_footings).
+
+    A column's walls are found at any u in [column / W, (column + 1) / W]; across that interval
+    the foot moves along a straight segment of the water plane (the central projection of a
+    screen segment), so its farthest point is an end, provided the whole segment is below the
+    horizon; otherwise the wall may stand at FAR_WALL. Same arithmetic as reflect_lookup."""
+    for i in range(cams.shape[0]):
+        cam = cams[i]
+        h = cam[0]
+        best = 0.0
+        for k in range(footings.shape[0]):
+            b = footings[k, 1] * cam[1]
+            for e in range(2):
+                u = (footings[k, 0] + e) / map_width
+                a = (2.0 * u - 1.0) * cam[1] * cam[2]
+                wx = cam[3] + a * cam[9] + b * cam[6]
+                wy = cam[4] + a * cam[10] + b * cam[7]
+                wz = cam[5] + a * cam[11] + b * cam[8]
+                if wy < -1e-9:
+                    tw = h / -wy
+                    d = tw * math.sqrt(wx * wx + wz * wz)
+                else:
+                    d = FAR_WALL
+                if d > best:
+                    best = d
+            if best >= FAR_WALL:
+                break
+        # margin against rounding (the kernel recomputes each foot in its own order)
+        out[i] = min(best, FAR_WALL) * (1.0 + 1e-6) + 1e-6
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
 def sample_backdrop(window, photo, mask, out):
     """out (H, W, 4) float32: the photo (RGB in [0, 1]) and the water opacity at each output pixel.
@@ -307,8 +355,8 @@ _NS = 12
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
 def _shade_row(
-    fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap, tex, backdrop,
-    steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
+    fi, j, cams, reaches, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap, tex,
+    backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
 ):
     """One output row, in phases over its pixels (paper §5; the steps are those of reflect_lookup).
 
@@ -318,6 +366,7 @@ def _shade_row(
     hh = backdrop.shape[0]
     ww = backdrop.shape[1]
     cam = cams[fi]
+    reach = reaches[fi]
     h = cam[0]
     data = pyr[fi]
     patch = patches[fi]
@@ -420,7 +469,7 @@ def _shade_row(
     # phase 4: the image-based reflection (paper §5): texture coordinates
     for q in range(n):
         tu, tv, _hit = reflect_lookup(
-            cam, mmap, sc[q, 0], sc[q, 1], sc[q, 2], sc[q, 3], sc[q, 4], sc[q, 6], steps
+            cam, mmap, reach, sc[q, 0], sc[q, 1], sc[q, 2], sc[q, 3], sc[q, 4], sc[q, 6], steps
         )
         sc[q, 8] = tu
         sc[q, 9] = tv
@@ -459,6 +508,7 @@ def _shade_row(
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
 def shade_frames(
     cams,  # (B, 14) float64 (Camera.packed)
+    reaches,  # (B,) float64 (wall_reach)
     pyr,  # (B, total) float32
     offsets,  # (nlev,) int64
     nlev,
@@ -475,7 +525,7 @@ def shade_frames(
     fresnel_mode,
     lod_bias,
     mode,  # 0: write out_img, 1: write comps
-    row_stride,  # coprime with B * H (see row_stride())
+    row_stride,  # coprime with H (see row_stride())
     out_img,  # (B, H, W, 3) uint8
     comps,  # (B, H, W, N_COMPONENTS) float32
 ):
@@ -488,14 +538,16 @@ def shade_frames(
         sc = np.empty((ww, _NS))
         act = np.empty(ww, dtype=np.int64)
         for k in range(it * ROWS_PER_ITEM, min(n_rows, (it + 1) * ROWS_PER_ITEM)):
-            # prange hands each thread a contiguous range of items; a stride coprime with the row
-            # count spreads every range over the whole image, so the threads share sky and water
-            row = (k * row_stride) % n_rows
-            fi = row // hh
-            j = row - fi * hh
+            # prange hands each thread a contiguous range of items. Rows go frame by frame, so a
+            # thread keeps one candidate's wave pyramid in cache for a whole frame (interleaving
+            # the frames' rows streamed all B pyramids through the cache on every row); within a
+            # frame a stride coprime with its height spreads every range over the whole image, so
+            # the threads of a single video frame share its sky and its water
+            fi = k // hh
+            j = ((k - fi * hh) * row_stride) % hh
             _shade_row(
-                fi, j, cams, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap, tex,
-                backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
+                fi, j, cams, reaches, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap,
+                tex, backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
             )
 
 
