@@ -34,12 +34,12 @@ FRESNEL_MODES = {"dielectric": 0, "schlick": 1}
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
-def _bilinear3(data, off, n, patch, x, z, c0, c1, c2):
-    """Three of the five fields (channels c0, c1, c2): the intersection's fixed-point steps need
-    (Dx, eta, Dz), the shading (eta, sx, sz)."""
-    cell = patch / n
-    fx = x / cell - 0.5
-    fz = z / cell - 0.5
+def _bilinear3(data, off, n, icell, x, z, c0, c1, c2):
+    """Three of the five fields (channels c0, c1, c2) of the level with n x n texels, each
+    1 / icell metres wide: the intersection's fixed-point steps need (Dx, eta, Dz), the shading
+    (eta, sx, sz)."""
+    fx = x * icell - 0.5
+    fz = z * icell - 0.5
     x0 = math.floor(fx)
     z0 = math.floor(fz)
     tx = fx - x0
@@ -64,17 +64,18 @@ def _bilinear3(data, off, n, patch, x, z, c0, c1, c2):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
-def _sample_shading(data, offsets, nlev, grid, patch, x, z, lod):
-    """Trilinear (mip) sample of (eta, sx, sz) at plane point (x, z), level of detail lod."""
+def _sample_shading(data, offsets, nlev, grid, icells, x, z, lod):
+    """Trilinear (mip) sample of (eta, sx, sz) at plane point (x, z), level of detail lod
+    (icells[l]: texels per metre of level l)."""
     if lod <= 0.0:
-        return _bilinear3(data, offsets[0], grid, patch, x, z, 1, 3, 4)
+        return _bilinear3(data, offsets[0], grid, icells[0], x, z, 1, 3, 4)
     top = nlev - 1
     if lod >= top:
-        return _bilinear3(data, offsets[top], 1, patch, x, z, 1, 3, 4)
+        return _bilinear3(data, offsets[top], 1, icells[top], x, z, 1, 3, 4)
     l0 = int(lod)
     fr = lod - l0
-    a0, a1, a2 = _bilinear3(data, offsets[l0], grid >> l0, patch, x, z, 1, 3, 4)
-    b0, b1, b2 = _bilinear3(data, offsets[l0 + 1], grid >> (l0 + 1), patch, x, z, 1, 3, 4)
+    a0, a1, a2 = _bilinear3(data, offsets[l0], grid >> l0, icells[l0], x, z, 1, 3, 4)
+    b0, b1, b2 = _bilinear3(data, offsets[l0 + 1], grid >> (l0 + 1), icells[l0 + 1], x, z, 1, 3, 4)
     g = 1.0 - fr
     return g * a0 + fr * b0, g * a1 + fr * b1, g * a2 + fr * b2
 
@@ -356,7 +357,7 @@ _NS = 12
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
 def _shade_row(
     fi, j, cams, reaches, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap, tex,
-    backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
+    backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act, icells,
 ):
     """One output row, in phases over its pixels (paper §5; the steps are those of reflect_lookup).
 
@@ -372,6 +373,9 @@ def _shade_row(
     patch = patches[fi]
     lam = lams[fi]
     cell0 = patch / grid
+    # texels per metre of each level: the samplers multiply (no division per sample)
+    for lv in range(nlev):
+        icells[lv] = (grid >> lv) / patch
     pix = 2.0 * cam[1] * (window[3] - window[1]) / hh
     v = window[1] + (j + 0.5) / hh * (window[3] - window[1])
     y = 1.0 - 2.0 * v
@@ -430,7 +434,7 @@ def _shade_row(
                 lev = top
             if lev < 0:
                 lev = 0
-            s0, s1, s2 = _bilinear3(data, offsets[lev], grid >> lev, patch, sc[q, 6], sc[q, 7], 0, 1, 2)
+            s0, s1, s2 = _bilinear3(data, offsets[lev], grid >> lev, icells[lev], sc[q, 6], sc[q, 7], 0, 1, 2)
             t = (h - s1) * sc[q, 3]
             sc[q, 6] = t * sc[q, 0] - lam * s0
             sc[q, 7] = t * sc[q, 2] - lam * s2
@@ -439,7 +443,7 @@ def _shade_row(
         dx = sc[q, 0]
         dy = sc[q, 1]
         dz = sc[q, 2]
-        s1, s3, s4 = _sample_shading(data, offsets, nlev, grid, patch, sc[q, 6], sc[q, 7], sc[q, 4])
+        s1, s3, s4 = _sample_shading(data, offsets, nlev, grid, icells, sc[q, 6], sc[q, 7], sc[q, 4])
         t = (h - s1) * sc[q, 3]
         if t <= 0.0:
             t = h * sc[q, 3]
@@ -537,6 +541,7 @@ def shade_frames(
     for it in nb.prange(n_items):
         sc = np.empty((ww, _NS))
         act = np.empty(ww, dtype=np.int64)
+        icells = np.empty(nlev)
         for k in range(it * ROWS_PER_ITEM, min(n_rows, (it + 1) * ROWS_PER_ITEM)):
             # prange hands each thread a contiguous range of items. Rows go frame by frame, so a
             # thread keeps one candidate's wave pyramid in cache for a whole frame (interleaving
@@ -547,7 +552,7 @@ def shade_frames(
             j = ((k - fi * hh) * row_stride) % hh
             _shade_row(
                 fi, j, cams, reaches, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap,
-                tex, backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act,
+                tex, backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act, icells,
             )
 
 
