@@ -167,9 +167,12 @@ def fresnel(cos_i, mode):
     if s2 >= 1.0:
         return 1.0
     ct = math.sqrt(1.0 - s2)
-    rs = (c - n * ct) / (c + n * ct)
-    rp = (n * c - ct) / (n * c + ct)
-    return 0.5 * (rs * rs + rp * rp)
+    da = c + n * ct
+    db = n * c + ct
+    na = (c - n * ct) * db
+    nb_ = (n * c - ct) * da
+    # rs = na / (da db), rp = nb_ / (da db): one division
+    return 0.5 * (na * na + nb_ * nb_) / (da * db) ** 2
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -225,6 +228,7 @@ def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
             smax = -1.0
     if smax > 0.0 and smax < 1e29:
         mh, mw = mmap.shape
+        irh2 = 1.0 / rh2 if rh2 >= 1e-12 else 0.0
         # length of one step in mask pixels, for skipping open water with the distance map
         ds = smax / steps
         step_px = ds * math.sqrt((du * mw) ** 2 + (dv * mh) ** 2)
@@ -266,7 +270,7 @@ def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
                     continue
                 fx = wx / hn * FAR_WALL
                 fz = wz / hn * FAR_WALL
-            tc = ((fx - px) * rx + (fz - pz) * rz) / rh2
+            tc = ((fx - px) * rx + (fz - pz) * rz) * irh2
             if tc <= 0.0:
                 continue
             cx = px + tc * rx
