@@ -226,3 +226,19 @@ def test_skipping_unreachable_walls_changes_no_pixel(make_synthetic_scene):
         outs.append(out)
     np.testing.assert_array_equal(outs[0], outs[1])
     assert np.array_equal(outs[0], render_batch(s, ps, 0.7, size=(48, 48), window=win, settings=st))
+
+
+def test_wall_footings_are_the_distinct_column_footing_pairs():
+    """camera.wall_footings (two passes, O(K) memory) equals its definition on random masks with
+    islands, where a column's footing can recur."""
+    from stillwave.render.camera import MARCH_OFFSET, march_map, wall_footings
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        m = (rng.random((40, 30)) < rng.random()).astype(np.uint8) * 255
+        march = march_map(m)
+        yb = -march.astype(np.float64) - MARCH_OFFSET
+        ys, xs = np.nonzero((march < 0.0) & (yb <= 2.0))
+        want = np.unique(np.stack([xs.astype(np.float64), yb[ys, xs]], axis=1), axis=0).reshape(-1, 2)
+        got = wall_footings(march)
+        np.testing.assert_array_equal(got[np.lexsort((got[:, 1], got[:, 0]))], want)

@@ -138,15 +138,47 @@ def march_map(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
     return np.where(mask >= threshold, d, -(MARCH_OFFSET + b)).astype(np.float32)
 
 
+@nb.njit(cache=True)
+def _wall_footings(march, offset, out):
+    """Fill out (when given) with the distinct (column, footing) pairs; return how many."""
+    h, w = march.shape
+    k = 0
+    for x in range(w):
+        last = np.inf
+        for y in range(h - 1, -1, -1):  # footings only change at a boundary, bottom to top
+            m = march[y, x]
+            if m >= 0.0:
+                continue
+            yb = -np.float64(m) - offset
+            if yb > 2.0 or yb == last:
+                continue
+            last = yb
+            if out.shape[0] == 0:  # counting pass
+                k += 1
+                continue
+            seen = False  # the same footing can recur above an island: keep pairs distinct
+            for q in range(k - 1, -1, -1):
+                if out[q, 0] != x:
+                    break
+                if out[q, 1] == yb:
+                    seen = True
+                    break
+            if not seen:
+                out[k, 0] = x
+                out[k, 1] = yb
+                k += 1
+    return k
+
+
 def wall_footings(march: np.ndarray) -> np.ndarray:
     """(K, 2) float64: every distinct (column, footing) of the march map's wall proxies.
 
     A column's walls are the non-water pixels with water below them; their footing is the NDC y
     of that boundary, read exactly as the kernel reads it (from the float32 map). Per camera,
     kernel.wall_reach turns these into the farthest wall foot, so the march can skip rays that
-    no wall can stop."""
-    yb = -march.astype(np.float64) - MARCH_OFFSET
-    ys, xs = np.nonzero((march < 0.0) & (yb <= 2.0))
-    if len(xs) == 0:
-        return np.zeros((0, 2), dtype=np.float64)
-    return np.unique(np.stack([xs.astype(np.float64), yb[ys, xs]], axis=1), axis=0)
+    no wall can stop. Memory O(K), not O(pixels) (a 16000 x 9000 map has a few thousand)."""
+    # counting pass: without the table the dedup can't look back, so this over-counts repeats
+    n = _wall_footings(march, MARCH_OFFSET, np.zeros((0, 2), dtype=np.float64))
+    out = np.empty((n, 2), dtype=np.float64)
+    k = _wall_footings(march, MARCH_OFFSET, out)
+    return out[:k]
