@@ -2,10 +2,13 @@
 
     python bench/render.py            # prints one JSON object as its last line
 
-search_frames_per_s: 256x256 candidate frames per second, 64 parameter sets per call, at the
-  settings the search renders 256x256 candidates with (stillwave.fit.energy.VARIANTS["full"]:
-  FFT grid 128, 32-step march), on a real photo's water crop (target >= 150). The same at FFT
-  grid 256 is reported too (search_frames_per_s_grid256).
+search_frames_per_s: 256x256 candidate frames per second, 64 parameter sets per call, as the
+  search renders them (target >= 150): at stillwave.fit.energy.VARIANTS["full"]'s settings (FFT
+  grid 128, 32-step march), of a real photo's water crop, with the scene images at the
+  resolution the search gives them (fit.energy._fit_resolution: the crop about 2x the render
+  size, here 512x320). Also reported: the same at FFT grid 256 (search_frames_per_s_grid256)
+  and with the images at 768x480 (search_frames_per_s_768x480, the headline until 2026-12-12's
+  third session: larger textures and march map than the search uses).
 video_frame_s_1080p: seconds per 1920x1080 frame at the video's settings (grid 512) (<= 0.25).
 peak_rss_mb_4032x3024: peak memory of a process rendering one 4032x3024 frame (<= 2000).
 """
@@ -43,19 +46,23 @@ def _scene(width: int, height: int):
 
 
 def bench_search(batch: int = 64) -> dict:
-    from stillwave.fit.energy import VARIANTS
+    from stillwave.fit.energy import VARIANTS, _fit_resolution
     from stillwave.params import Params
     from stillwave.render import RenderSettings, render_batch
 
-    images, shore = _scene(768, 480)
+    photo_images, shore = _scene(768, 480)
     window = (0.0, shore, 1.0, 1.0)
     rng = np.random.default_rng(0)
     ps = [Params.from_unit(rng.random(22)) for _ in range(batch)]
     v = VARIANTS["full"]  # the search's 256x256 renders
     assert v.size == 256
+    search_images = _fit_resolution(photo_images, window, v.size)  # what fit.energy.Energy renders
     cores = 2
-    out = {"search_batch": batch, "search_settings": {"grid": v.grid, "march_steps": v.march_steps}}
-    for key, grid in (("", v.grid), ("_grid256", 256)):
+    out = {
+        "search_batch": batch,
+        "search_settings": {"grid": v.grid, "march_steps": v.march_steps, "images": list(search_images.size)},
+    }
+    for key, grid, images in (("", v.grid, search_images), ("_grid256", 256, search_images), ("_768x480", v.grid, photo_images)):
         st = RenderSettings(grid=grid, march_steps=v.march_steps)
         r = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st), warmup=1, runs=7)
         out[f"search_frames_per_s{key}"] = batch / r["median_s"]
