@@ -116,3 +116,34 @@ def test_block_statistics_fast_path_matches_the_general_one(synth, backbone):
     for got, sl in ((fast.tf, slice(0, 3)), (fast.t1f, slice(3, 6)), (fast.fy, slice(6, 10)), (fast.f1y, slice(10, 14)),
                     (fast.target, slice(14, 17))):
         np.testing.assert_allclose(got, m[:, sl], atol=2e-6)
+
+
+def test_batched_colour_solve_equals_one_set_at_a_time(synth, backbone):
+    """render_solved (one kernel call per chunk, numba block sums and shading) gives what
+    render_components + color_stats + solve_colors + Components.shade give set by set."""
+    from stillwave.fit import energy as energy_mod
+    from stillwave.fit.colors import color_stats_batch
+    from stillwave.render import components_array, render_components
+
+    e = Energy(synth[0], "cheap", backbone=backbone)
+    rng = np.random.default_rng(2)
+    ps = [TRUTH] + [Params.from_unit(rng.random(22)) for _ in range(4)]
+    s = e.variant.size
+    target = e.target.astype(np.float32) / 255.0
+    old_chunk = energy_mod.SOLVE_CHUNK
+    energy_mod.SOLVE_CHUNK = 2  # chunks of 2, 2, 1
+    try:
+        frames, solved = e.render_solved(ps)
+    finally:
+        energy_mod.SOLVE_CHUNK = old_chunk
+    comps = components_array(e.images, ps, e.time, size=(s, s), window=e.window, settings=e.settings)
+    for k, p in enumerate(ps):
+        comp = render_components(e.images, p, e.time, size=(s, s), window=e.window, settings=e.settings)
+        np.testing.assert_array_equal(comps[k, ..., 0:3], comp.tex)
+        want, got = color_stats(comp, target), color_stats_batch(comps[k : k + 1], target)[0]
+        for name in ("tf", "t1f", "fy", "f1y", "target", "weight"):
+            np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-5, atol=1e-6)
+        q = solve_colors(want, p, ridge=energy_mod.DEFAULT_RIDGE)
+        np.testing.assert_allclose(solved[k].to_unit(), q.to_unit(), atol=1e-4)
+        ref = np.clip(np.rint(comp.shade(q) * 255.0), 0, 255).astype(np.uint8)
+        assert np.abs(frames[k].astype(int) - ref).max() <= 1

@@ -10,11 +10,12 @@ least squares (o for fixed s, then s for fixed o) converges in a few sweeps, per
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from ..params import SPEC_BY_NAME, Params
 
-__all__ = ["ColorStats", "color_stats", "solve_colors"]
+__all__ = ["ColorStats", "color_stats", "color_stats_batch", "solve_colors"]
 
 _SH_ROWS = ("sh0", "sh1z", "sh1x", "sh1y")
 
@@ -86,6 +87,53 @@ def color_stats(comp, target: np.ndarray | None = None, *, blocks: int = 8) -> C
     m, w = _block_mean(stacked, a, blocks)
     m, w = m.astype(np.float64), w.astype(np.float64)
     return ColorStats(m[:, 0:3], m[:, 3:6], m[:, 6:10], m[:, 10:14], m[:, 14:17], w)
+
+
+@nb.njit(cache=True, parallel=True, fastmath=True)
+def _block_sums_batch(comps, target, blocks, out):
+    """out (B, blocks^2, 18) float64: per block, sum a; sum a F (T, Y); sum a (T, Y, target).
+
+    comps (B, h, w, 12) float32 in the kernel's layout (T 0:3, Y 3:7, F 7, alpha 8, photo 9:12)."""
+    nb_, h, w = comps.shape[0], comps.shape[1], comps.shape[2]
+    bh = h // blocks
+    bw = w // blocks
+    for it in nb.prange(nb_ * blocks):
+        b = it // blocks
+        by = it - b * blocks
+        for bx in range(blocks):
+            acc = np.zeros(18)
+            for y in range(by * bh, (by + 1) * bh):
+                for x in range(bx * bw, (bx + 1) * bw):
+                    al = np.float64(comps[b, y, x, 8])
+                    if al == 0.0:
+                        continue
+                    af = al * comps[b, y, x, 7]
+                    acc[0] += al
+                    for k in range(7):
+                        v = np.float64(comps[b, y, x, k])
+                        acc[1 + k] += af * v
+                        acc[8 + k] += al * v
+                    for k in range(3):
+                        acc[15 + k] += al * target[y, x, k]
+            out[b, by * blocks + bx, :] = acc
+
+
+def color_stats_batch(comps: np.ndarray, target: np.ndarray, *, blocks: int = 8) -> list[ColorStats]:
+    """color_stats of every frame of a (B, h, w, 12) components array (render_components_batch's
+    layout) against one target (h, w, 3) in [0, 1]; h and w divisible by ``blocks``. One
+    parallel pass in float64, instead of numpy block sums per frame."""
+    nb_, h, w = comps.shape[:3]
+    if h % blocks or w % blocks:
+        raise ValueError(f"color_stats_batch needs sizes divisible by {blocks}, got {w}x{h}")
+    out = np.empty((nb_, blocks * blocks, 18))
+    _block_sums_batch(comps, np.ascontiguousarray(target, dtype=np.float32), blocks, out)
+    res = []
+    for o in out:
+        sw = o[:, 0]
+        d = np.maximum(sw, 1e-9)[:, None]
+        tf, fy = o[:, 1:4] / d, o[:, 4:8] / d
+        res.append(ColorStats(tf, o[:, 8:11] / d - tf, fy, o[:, 11:15] / d - fy, o[:, 15:18] / d, sw))
+    return res
 
 
 def _color_stats_blocks(t, y, f, a, p, blocks: int) -> ColorStats:

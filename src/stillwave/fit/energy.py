@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import NoWaterError
 from ..params import Params
-from .colors import color_stats, solve_colors
+from .colors import color_stats_batch, solve_colors
 from .dists import DISTS, Backbone, load_backbone
 from .histogram import hsv_histograms, hellinger
 
@@ -31,6 +31,8 @@ LAMBDA = 1.0
 #: Wave seed and time of every energy evaluation within a fit (fixed: deterministic energies).
 SEARCH_SEED = 0
 SEARCH_TIME = 0.0
+#: Parameter sets per render_components_batch call in Energy.render_solved.
+SOLVE_CHUNK = 16
 #: Default weight of the colour solve's pull towards the given SH (see colors.solve_colors).
 DEFAULT_RIDGE = 0.1
 
@@ -135,18 +137,25 @@ class Energy:
         ``ridges``: per set, the weight pulling the ill-conditioned SH part of the solve towards the
         set's own colours (default :data:`DEFAULT_RIDGE`); the search treats it as one more number.
         """
-        from ..render import render_components
+        from ..render import components_array, shade_batch
 
         s = self.variant.size
+        params = list(params)
         frames = np.empty((len(params), s, s, 3), dtype=np.uint8)
         out = []
         target = self.target.astype(np.float32) / 255.0
         ridges = [DEFAULT_RIDGE] * len(params) if ridges is None else list(ridges)
-        for i, p in enumerate(params):
-            comp = render_components(self.images, p, self.time, size=(s, s), window=self.window, settings=self.settings)
-            q = solve_colors(color_stats(comp, target), p, ridge=float(ridges[i]))
-            frames[i] = np.clip(np.rint(comp.shade(q) * 255.0), 0, 255).astype(np.uint8)
-            out.append(q)
+        # a chunk of sets per kernel call: one parallel region and one batched FFT instead of one
+        # per set (which cost 2x, far more when another process holds a core); 3 MB per set
+        for c0 in range(0, len(params), SOLVE_CHUNK):
+            chunk = params[c0 : c0 + SOLVE_CHUNK]
+            comps = components_array(self.images, chunk, self.time, size=(s, s), window=self.window, settings=self.settings)
+            solved = [
+                solve_colors(st, p, ridge=float(ridges[c0 + k]))
+                for k, (p, st) in enumerate(zip(chunk, color_stats_batch(comps, target)))
+            ]
+            frames[c0 : c0 + len(chunk)] = shade_batch(comps, solved)
+            out.extend(solved)
         return frames, out
 
     def coverage(self, params: Params) -> float:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..params import Params
 from .camera import Camera, march_map, wall_footings
-from .kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, sample_backdrop, shade_frames, wall_reach
+from .kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, sample_backdrop, shade_components, shade_frames, wall_reach
 from .ocean import SurfacePyramid, _fields_and_mips_batch, ocean_fields, packed_spectra_batch, pyramid_layout
 from .spectrum import SPECTRA
 
@@ -24,6 +24,9 @@ __all__ = [
     "SceneImages",
     "RenderSettings",
     "Components",
+    "render_components_batch",
+    "components_array",
+    "shade_batch",
     "render_frame",
     "render_batch",
     "render_components",
@@ -263,17 +266,62 @@ def render_components(
     settings: RenderSettings = RenderSettings(grid=256),
 ) -> Components:
     """The shading inputs of one frame (see :class:`Components`)."""
+    return render_components_batch(images, [params], t, size=size, window=window, settings=settings)[0]
+
+
+def render_components_batch(
+    images: SceneImages,
+    params_list: Sequence[Params],
+    t: float | Sequence[float] = 0.0,
+    *,
+    size: tuple[int, int] | None = (256, 256),
+    window: Sequence[float] = FULL_WINDOW,
+    settings: RenderSettings = RenderSettings(grid=256),
+) -> list[Components]:
+    """render_components of many parameter sets in one kernel call (one parallel region and one
+    batched spectrum/FFT for all, as render_batch). Memory: 48 bytes per pixel per set."""
+    comps = components_array(images, params_list, t, size=size, window=window, settings=settings)
+    return [
+        Components(tex=c[..., 0:3], sh_basis=c[..., 3:7], fresnel=c[..., 7], alpha=c[..., 8], photo=c[..., 9:12])
+        for c in comps
+    ]
+
+
+def components_array(
+    images: SceneImages,
+    params_list: Sequence[Params],
+    t: float | Sequence[float] = 0.0,
+    *,
+    size: tuple[int, int] | None = (256, 256),
+    window: Sequence[float] = FULL_WINDOW,
+    settings: RenderSettings = RenderSettings(grid=256),
+) -> np.ndarray:
+    """(B, h, w, 12) float32: render_components_batch's data in one array (T 0:3, Y 3:7, F 7,
+    alpha 8, photo 9:12), for color_stats_batch and shade_components."""
+    if len(params_list) == 0:
+        raise ValueError("render_components_batch needs at least one parameter set")
     w, h = _size(size, images)
-    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare([params], t, images, settings)
-    comps = np.empty((1, h, w, N_COMPONENTS), dtype=np.float32)
+    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
+    comps = np.empty((len(params_list), h, w, N_COMPONENTS), dtype=np.float32)
     dummy = np.empty((1, 1, 1, 3), dtype=np.uint8)
     shade_frames(
         cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
         images.march, images.reflection, _backdrop(images, window, w, h),
         settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, row_stride(h), dummy, comps,
     )
-    c = comps[0]
-    return Components(tex=c[..., 0:3], sh_basis=c[..., 3:7], fresnel=c[..., 7], alpha=c[..., 8], photo=c[..., 9:12])
+    return comps
+
+
+def shade_batch(comps: np.ndarray, params_list: Sequence[Params]) -> np.ndarray:
+    """(B, h, w, 3) uint8: each frame of a components_array shaded with its set's colours (the
+    same image as np.rint(Components.shade(p) * 255), up to float rounding)."""
+    if len(params_list) != comps.shape[0]:
+        raise ValueError(f"{comps.shape[0]} frames of components but {len(params_list)} parameter sets")
+    out = np.empty(comps.shape[:3] + (3,), dtype=np.uint8)
+    ocs = np.stack([p.water_color for p in params_list]).astype(np.float64)
+    shs = np.stack([p.sh for p in params_list]).astype(np.float64)
+    shade_components(comps, ocs, shs, out)
+    return out
 
 
 def water_coverage(images: SceneImages, params: Params, window: Sequence[float] = FULL_WINDOW) -> float:

@@ -352,6 +352,30 @@ def sample_backdrop(window, photo, mask, out):
             out[j, i, 3] = _gray_bilinear(mask, u, v)
 
 
+@nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
+def shade_components(comps, ocs, shs, out):
+    """out (B, h, w, 3) uint8: Components.shade of each frame of comps (B, h, w, N_COMPONENTS)
+    with its own water colour ocs[b] (3,) and SH shs[b] (4, 3), rounded as the kernel rounds."""
+    nb_, hh, ww = comps.shape[0], comps.shape[1], comps.shape[2]
+    for it in nb.prange(nb_ * hh):
+        b = it // hh
+        j = it - b * hh
+        for i in range(ww):
+            fr = comps[b, j, i, 7]
+            al = comps[b, j, i, 8]
+            for c in range(3):
+                shv = (comps[b, j, i, 3] * shs[b, 0, c] + comps[b, j, i, 4] * shs[b, 1, c]
+                       + comps[b, j, i, 5] * shs[b, 2, c] + comps[b, j, i, 6] * shs[b, 3, c])
+                refl = REFLECT_TEXTURE_WEIGHT * comps[b, j, i, c] + (1.0 - REFLECT_TEXTURE_WEIGHT) * shv
+                col = refl * (fr + (1.0 - fr) * ocs[b, c])
+                if col < 0.0:
+                    col = 0.0
+                elif col > 1.0:
+                    col = 1.0
+                o = al * col + (1.0 - al) * comps[b, j, i, 9 + c]
+                out[b, j, i, c] = np.uint8(min(255.0, max(0.0, o * 255.0 + 0.5)))
+
+
 #: Rows per parallel work item (scratch buffers are allocated once per item).
 ROWS_PER_ITEM = 4
 #: Scratch channels per pixel of a row (see _shade_row).
