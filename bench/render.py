@@ -9,6 +9,9 @@ search_frames_per_s: 256x256 candidate frames per second, 64 parameter sets per 
   size, here 512x320). Also reported: the same at FFT grid 256 (search_frames_per_s_grid256)
   and with the images at 768x480 (search_frames_per_s_768x480, the headline until 2026-12-12's
   third session: larger textures and march map than the search uses).
+search_solved_frames_per_s: the same candidates through fit.energy.Energy.render_solved, what
+  the search's default (colors="solve") runs per candidate: shading components, least-squares
+  colour solve, shaded frame (not a target; the search's real rendering cost).
 video_frame_s_1080p: seconds per 1920x1080 frame at the video's settings (grid 512) (<= 0.25).
 peak_rss_mb_4032x3024: peak memory of a process rendering one 4032x3024 frame (<= 2000).
 """
@@ -70,6 +73,14 @@ def bench_search(batch: int = 64) -> dict:
         out[f"search_frames_per_s{key}_cpu_time_2_cores"] = cores * batch / r["median_cpu_s"]
         out[f"search_ms_per_frame{key}"] = 1e3 * r["median_s"] / batch
         out[f"search_timing{key}"] = r
+    # what the search's default (colors="solve") really runs per candidate: the shading
+    # components, the least-squares colour solve and the shaded frame (fit.energy.render_solved)
+    from stillwave.fit.energy import Energy
+
+    e = Energy(photo_images, "full", window=window)
+    r = timed(lambda: e.render_solved(ps), warmup=1, runs=5)
+    out["search_solved_frames_per_s"] = batch / r["median_s"]
+    out["search_solved_timing"] = r
     return out
 
 
