@@ -147,3 +147,19 @@ def test_batched_colour_solve_equals_one_set_at_a_time(synth, backbone):
         np.testing.assert_allclose(solved[k].to_unit(), q.to_unit(), atol=1e-4)
         ref = np.clip(np.rint(comp.shade(q) * 255.0), 0, 255).astype(np.uint8)
         assert np.abs(frames[k].astype(int) - ref).max() <= 1
+
+
+def test_compiled_colour_solve_equals_the_numpy_reference(synth, backbone):
+    from stillwave.fit.colors import color_stats_batch
+    from stillwave.render import components_array
+
+    e = Energy(synth[0], "cheap", backbone=backbone)
+    rng = np.random.default_rng(4)
+    ps = [Params.from_unit(rng.random(22)) for _ in range(8)]
+    s = e.variant.size
+    comps = components_array(e.images, ps, e.time, size=(s, s), window=e.window, settings=e.settings)
+    stats = color_stats_batch(comps, e.target.astype(np.float32) / 255.0)
+    for ridge in (1e-3, 0.1, 3.0):
+        for p, st in zip(ps, stats):
+            want = solve_colors(st, p, ridge=ridge, compiled=False).to_unit()
+            np.testing.assert_allclose(solve_colors(st, p, ridge=ridge).to_unit(), want, atol=1e-10)

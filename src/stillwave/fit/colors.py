@@ -155,18 +155,114 @@ def _color_stats_blocks(t, y, f, a, p, blocks: int) -> ColorStats:
     return ColorStats(tf, s_a[:, 0:3] / d - tf, fy, s_a[:, 3:7] / d - fy, s_a[:, 7:10] / d, sw)
 
 
+@nb.njit(cache=True)
+def _bounded_lstsq_nb(a, b, lo, hi):
+    """_bounded_lstsq compiled (same steps, same LAPACK solver and cut-off as numpy's lstsq)."""
+    m, n = a.shape
+    free = np.ones(n, dtype=np.bool_)
+    x = np.zeros(n)
+    for _ in range(2 * n + 1):
+        nf = 0
+        fixed = np.zeros(m)
+        for j in range(n):
+            if free[j]:
+                nf += 1
+            else:
+                fixed += a[:, j] * x[j]
+        xf = x.copy()
+        if nf > 0:
+            af = np.empty((m, nf))
+            k = 0
+            for j in range(n):
+                if free[j]:
+                    af[:, k] = a[:, j]
+                    k += 1
+            sol = np.linalg.lstsq(af, b - fixed, rcond=np.finfo(np.float64).eps * max(m, nf))[0]
+            k = 0
+            for j in range(n):
+                if free[j]:
+                    xf[j] = sol[k]
+                    k += 1
+        viol = free & ((xf < lo - 1e-12) | (xf > hi + 1e-12))
+        if not viol.any():
+            x = xf
+            g = np.dot(np.ascontiguousarray(a.T), np.dot(a, x) - b)
+            back = ~free & (((x <= lo) & (g < 0)) | ((x >= hi) & (g > 0)))
+            if not back.any():
+                return x
+            free |= back
+            continue
+        j = 0
+        best = -np.inf
+        for q in range(n):
+            if viol[q]:
+                o = max(lo[q] - xf[q], xf[q] - hi[q])
+                if o > best:
+                    best = o
+                    j = q
+        for q in range(n):
+            if free[q]:
+                x[q] = min(max(xf[q], lo[q]), hi[q])
+        x[j] = min(max(xf[j], lo[j]), hi[j])
+        free[j] = False
+    return np.minimum(np.maximum(x, lo), hi)
+
+
+@nb.njit(cache=True)
+def _solve_colors_nb(tf, t1f, fy, f1y, tgt, sw, oc, sh, sh0, lo, hi, olo, ohi, sweeps, ridge):
+    """The alternating solve of solve_colors, compiled; updates oc (3,) and sh (4, 3) in place."""
+    nblk = tf.shape[0]
+    eye = np.eye(4)
+    for _ in range(sweeps):
+        for c in range(3):
+            a = np.empty((nblk + 4, 4))
+            b = np.empty(nblk + 4)
+            for r in range(nblk):
+                for q in range(4):
+                    a[r, q] = 0.2 * (fy[r, q] + oc[c] * f1y[r, q]) * sw[r]
+                b[r] = (tgt[r, c] - 0.8 * (tf[r, c] + oc[c] * t1f[r, c])) * sw[r]
+            ss = 0.0
+            for q in range(4):
+                col = 0.0
+                for r in range(nblk):
+                    col += a[r, q] * a[r, q]
+                ss += col
+            mu = np.sqrt(ridge * (ss / 4.0))
+            for q in range(4):
+                for q2 in range(4):
+                    a[nblk + q, q2] = mu * eye[q, q2]
+                b[nblk + q] = mu * sh0[q, c]
+            shc = _bounded_lstsq_nb(a, b, lo, hi)
+            for q in range(4):
+                sh[q, c] = shc[q]
+            num = 0.0
+            den = 0.0
+            for r in range(nblk):
+                r0 = 0.8 * tf[r, c]
+                r1 = 0.8 * t1f[r, c]
+                for q in range(4):
+                    r0 += 0.2 * fy[r, q] * sh[q, c]
+                    r1 += 0.2 * f1y[r, q] * sh[q, c]
+                den += (sw[r] * r1) ** 2
+                num += sw[r] ** 2 * r1 * (tgt[r, c] - r0)
+            if den > 1e-12:
+                oc[c] = min(max(num / den, olo), ohi)
+
+
 def _bounds():
     oc = (SPEC_BY_NAME["oc_r"].lo, SPEC_BY_NAME["oc_r"].hi)
     sh = [(SPEC_BY_NAME[f"{r}_r"].lo, SPEC_BY_NAME[f"{r}_r"].hi) for r in _SH_ROWS]
     return oc, sh
 
 
-def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: float = 1e-2) -> Params:
+def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: float = 1e-2, compiled: bool = True) -> Params:
     """``base`` with its water colour and SH replaced by the least-squares solution for ``stats``.
 
     Y00, Y1(z) and Y1(y) vary alike over a view of water (the reflected rays all point a little
     above the horizon), so the SH part is ill-conditioned; ``ridge`` (relative to the data's
     scale) pulls the SH coefficients weakly towards ``base``'s instead of to the box's corners.
+    ``compiled``: the numba transliteration (default, ~50x less time per set); False runs the
+    numpy reference it is tested against.
     """
     ok = stats.weight > 1e-6 * max(stats.weight.max(), 1e-12)
     if ok.sum() < 2:
@@ -179,6 +275,11 @@ def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: flo
     oc = base.water_color.copy()
     sh = base.sh.copy()
     sh0 = base.sh
+    if compiled:
+        c = np.ascontiguousarray
+        _solve_colors_nb(c(tf), c(t1f), c(fy), c(f1y), c(tgt), c(sw), oc, sh, c(sh0, dtype=np.float64),
+                         lo.astype(np.float64), hi.astype(np.float64), float(olo), float(ohi), int(sweeps), float(ridge))
+        return base.with_colors(oc, sh)
     for _ in range(sweeps):
         for c in range(3):
             # s for fixed o:   m = 0.8 (tf + o t1f) + 0.2 (fy + o f1y) . s
