@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -208,7 +209,8 @@ def _loss(net, x, y):
 
 
 def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, minutes: float, max_steps: int,
-          batch: int, crop: int, lr: float, freeze_blocks: int, seed: int, restart: bool = False) -> Path:
+          batch: int, crop: int, lr: float, freeze_blocks: int, seed: int, restart: bool = False,
+          snapshots: bool = False) -> Path:
     import torch
 
     from .build import build_water_from_tflite
@@ -253,6 +255,9 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
         torch.save({"net": net.state_dict(), "opt": opt.state_dict(), "step": step, "rng": rng.bit_generator.state,
                     "cycle0": cycle0, "cycle_end": max_steps}, tmp)
         os.replace(tmp, ckpt)
+        if snapshots:
+            (cache / "snapshots").mkdir(exist_ok=True)
+            shutil.copyfile(ckpt, cache / "snapshots" / f"step{step:05d}.pt")
 
     while step < max_steps and time.time() < t_end:
         # Cosine decay over max_steps, so a resumed or longer run continues the same schedule.
@@ -316,7 +321,24 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
     st = torch.load(cache / "checkpoint.pt", weights_only=False)
     net = WaterNet()
     avg = info.pop("average", None)
-    if avg:
+    swa_from = info.pop("swa_from", None)
+    if swa_from is not None:
+        # Stochastic weight averaging: the uniform mean of the run's snapshots (one per
+        # checkpoint save, --snapshots) from step swa_from on, the final checkpoint included.
+        snaps = {}
+        for f in sorted((cache / "snapshots").glob("step*.pt")):
+            s = torch.load(f, weights_only=False)
+            if s["step"] >= swa_from:
+                snaps[int(s["step"])] = s["net"]
+        snaps[int(st["step"])] = st["net"]
+        if len(snaps) < 2:
+            raise SystemExit(f"--swa-from {swa_from}: fewer than two snapshots in {cache / 'snapshots'}")
+        w = 1.0 / len(snaps)
+        nets = [snaps[k] for k in sorted(snaps)]
+        sd = {k: sum(w * n[k].float() for n in nets) if v.is_floating_point() else v for k, v in st["net"].items()}
+        net.load_state_dict(sd)
+        info["swa"] = {"steps": sorted(snaps), "snapshots": str(cache / "snapshots")}
+    elif avg:
         # Weight averaging (a "model soup" / WiSE-FT) of this run's checkpoint with another
         # checkpoint of the same network, e.g. the one this run resumed from.
         path, w = avg
@@ -385,6 +407,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--average-with", type=Path, default=None,
                     help="export: average the weights with this checkpoint file (e.g. the one the run resumed from)")
     ap.add_argument("--average-weight", type=float, default=0.5, help="export: the --average-with checkpoint's weight")
+    ap.add_argument("--snapshots", action="store_true",
+                    help="training: keep a copy of every checkpoint save in CACHE/snapshots (for --swa-from)")
+    ap.add_argument("--swa-from", type=int, default=None,
+                    help="export: the uniform mean of the snapshots from this step on and the final checkpoint")
     ap.add_argument("--stage", choices=["all", "pseudo", "data", "train", "export"], default="all")
     ap.add_argument("--out", type=Path, default=REPO / "src" / "stillwave" / "weights" / "segment_water.safetensors")
     a = ap.parse_args(argv)
@@ -428,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
         _init_checkpoint(a.cache / "checkpoint.pt", a.init_from, a.init_average, a.init_average_weight)
     if a.stage in ("all", "train"):
         train(a.cache, a.tflite, real, synth, minutes=a.minutes, max_steps=a.max_steps, batch=a.batch, crop=a.crop,
-              lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed, restart=a.restart)
+              lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed, restart=a.restart, snapshots=a.snapshots)
     if a.stage in ("all", "export", "train"):
         export(a.cache, a.out, argv, {"real_photos": len(train_src), "composite_sky_photos": len(syn_src),
                                       "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic,
@@ -442,7 +468,8 @@ def main(argv: list[str] | None = None) -> int:
                                                         if a.init_average else None,
                                                         "its_weight": a.init_average_weight if a.init_average else None}}
                                          if a.init_from else {}),
-                                      "average": (a.average_with, a.average_weight) if a.average_with else None})
+                                      "average": (a.average_with, a.average_weight) if a.average_with else None,
+                                      "swa_from": a.swa_from})
     return 0
 
 
