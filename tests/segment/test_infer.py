@@ -173,8 +173,11 @@ def test_16000x9000_within_memory_bound():
         t = time.time()
         r = water_probability(photo, predict)
         ok = r.mask.shape == (H, W) and r.mask[:H // 2 - 200].max() < 20 and r.mask[H // 2 + 200:].min() > 235
-        print(json.dumps({"ok": bool(ok), "seconds": time.time() - t,
-                          "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+        # VmHWM, this process's own peak: Linux carries ru_maxrss over exec, so a child of a
+        # large pytest worker would report the worker's size (seen: 1625 MB in the full suite).
+        peak = [int(l.split()[1]) / 1024 for l in open("/proc/self/status") if l.startswith("VmHWM:")]
+        peak = peak[0] if peak else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        print(json.dumps({"ok": bool(ok), "seconds": time.time() - t, "peak_mb": peak}))
     """)
     import os
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(p) for p in sys.path if p]))
