@@ -242,3 +242,18 @@ def test_wall_footings_are_the_distinct_column_footing_pairs():
         want = np.unique(np.stack([xs.astype(np.float64), yb[ys, xs]], axis=1), axis=0).reshape(-1, 2)
         got = wall_footings(march)
         np.testing.assert_array_equal(got[np.lexsort((got[:, 1], got[:, 0]))], want)
+
+
+def test_reused_scratch_buffers_leave_no_trace(scene):
+    """The spectra and pyramid buffers are kept between calls (render._scratch): a call in
+    between with other sets, sizes and grids changes nothing, and returned frames are not shared."""
+    rng = np.random.default_rng(9)
+    a = [Params.from_unit(rng.random(22)) for _ in range(3)]
+    b = [Params.from_unit(rng.random(22)) for _ in range(5)]
+    st = RenderSettings(grid=64)
+    first = render_batch(scene, a, 0.3, size=(32, 24), settings=st)
+    other = render_batch(scene, b, 1.1, size=(32, 24), settings=st)
+    render_batch(scene, b[:2], 0.2, size=(16, 16), settings=RenderSettings(grid=32))
+    again = render_batch(scene, a, 0.3, size=(32, 24), settings=st)
+    np.testing.assert_array_equal(first, again)
+    assert not np.shares_memory(first, again) and not np.shares_memory(first, other)

@@ -9,6 +9,7 @@ march -> shading -> composite. Conventions and API: docs/RENDERER.md.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -162,6 +163,24 @@ class Components:
         return a * col + (1.0 - a) * self.photo
 
 
+_WORKSPACE = threading.local()
+
+
+def _scratch(name: str, shape: tuple, dtype) -> np.ndarray:
+    """A per-thread scratch array kept between calls (the last shape of each name only).
+
+    The spectra and the pyramid of a 64-candidate batch are ~60 MB; allocated afresh on every
+    call they were page-faulted (and zeroed by the kernel) on every call. Internal use only:
+    nothing returned to a caller lives in one."""
+    cache = getattr(_WORKSPACE, "arrays", None)
+    if cache is None:
+        cache = _WORKSPACE.arrays = {}
+    a = cache.get(name)
+    if a is None or a.shape != shape or a.dtype != dtype:
+        a = cache[name] = np.empty(shape, dtype=dtype)
+    return a
+
+
 def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: SceneImages, settings: RenderSettings):
     b = len(params_list)
     times = np.broadcast_to(np.asarray(t, dtype=np.float64), (b,))
@@ -171,13 +190,16 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
     states = [(p.patch_size, p.windspeed, p.winddir, float(times[i])) for i, p in enumerate(params_list)]
     uniq = list(dict.fromkeys(states))
     index = {s: i for i, s in enumerate(uniq)}
-    sp = packed_spectra_batch(grid, uniq, settings.spectrum, settings.seed, settings.loop_seconds)
+    sp = packed_spectra_batch(
+        grid, uniq, settings.spectrum, settings.seed, settings.loop_seconds,
+        out=_scratch("spectra", (len(uniq), 4, grid, grid), np.complex64),
+    )
     if settings.amplitude != 1.0:
         sp *= np.float32(settings.amplitude)
-    fields = ocean_fields(sp, workers=-1)
+    fields = ocean_fields(sp, workers=-1, overwrite=True)
     keys = np.array([index[s] for s in states], dtype=np.int64)
     lams = np.array([p.choppiness for p in params_list], dtype=np.float64)
-    pyr = np.empty((b, total), dtype=np.float32)
+    pyr = _scratch("pyramid", (b, total), np.float32)
     _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, pyr)
     cams = np.stack([Camera.from_params(p, images.aspect).packed() for p in params_list])
     reach = np.empty(b, dtype=np.float64)

@@ -294,14 +294,20 @@ def packed_spectra(
 
 
 def packed_spectra_batch(
-    grid: int, states: "list[tuple[float, float, float, float]]", spectrum: str, seed: int, loop_seconds: float
+    grid: int, states: "list[tuple[float, float, float, float]]", spectrum: str, seed: int, loop_seconds: float,
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(B, 4, grid, grid) complex64 for wave states (patch, windspeed, winddir_deg, t)."""
+    """(B, 4, grid, grid) complex64 for wave states (patch, windspeed, winddir_deg, t); written into
+    ``out`` when given (that shape and dtype)."""
     if loop_seconds <= 0:
         raise ValueError("loop_seconds must be positive")
     xi = gaussian_noise(grid, seed)
     st = np.asarray(states, dtype=np.float64).reshape(-1, 4)
-    out = np.empty((st.shape[0], 4, grid, grid), dtype=np.complex64)
+    shape = (st.shape[0], 4, grid, grid)
+    if out is None:
+        out = np.empty(shape, dtype=np.complex64)
+    elif out.shape != shape or out.dtype != np.complex64:
+        raise ValueError(f"out must be {shape} complex64, got {out.shape} {out.dtype}")
     omega0 = 2.0 * math.pi / loop_seconds
     _packed_spectra_batch(
         xi, grid, st[:, 0].copy(), st[:, 1].copy(), np.radians(st[:, 2]), SPECTRA[spectrum], omega0, st[:, 3].copy(), out
@@ -309,9 +315,10 @@ def packed_spectra_batch(
     return out
 
 
-def ocean_fields(sp: np.ndarray, workers: int = -1) -> np.ndarray:
-    """Unscaled inverse FFT of the packed spectra: real-space packed fields, same shape."""
-    return scipy.fft.ifft2(sp, axes=(-2, -1), norm="forward", workers=workers)
+def ocean_fields(sp: np.ndarray, workers: int = -1, overwrite: bool = False) -> np.ndarray:
+    """Unscaled inverse FFT of the packed spectra: real-space packed fields, same shape
+    (``overwrite``: sp may be used as the output buffer)."""
+    return scipy.fft.ifft2(sp, axes=(-2, -1), norm="forward", workers=workers, overwrite_x=overwrite)
 
 
 def build_surface(
