@@ -317,14 +317,19 @@ def components_array(
     size: tuple[int, int] | None = (256, 256),
     window: Sequence[float] = FULL_WINDOW,
     settings: RenderSettings = RenderSettings(grid=256),
+    out: np.ndarray | None = None,
 ) -> np.ndarray:
     """(B, h, w, 12) float32: render_components_batch's data in one array (T 0:3, Y 3:7, F 7,
-    alpha 8, photo 9:12), for color_stats_batch and shade_components."""
+    alpha 8, photo 9:12), for color_stats_batch and shade_components. ``out``: an array of that
+    shape to write into (a caller that renders many batches saves the page faults of a fresh one)."""
     if len(params_list) == 0:
         raise ValueError("render_components_batch needs at least one parameter set")
     w, h = _size(size, images)
+    shape = (len(params_list), h, w, N_COMPONENTS)
+    if out is not None and (out.shape != shape or out.dtype != np.float32 or not out.flags.c_contiguous):
+        raise ValueError(f"out must be a C-contiguous {shape} float32 array, got {out.shape} {out.dtype}")
     cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
-    comps = np.empty((len(params_list), h, w, N_COMPONENTS), dtype=np.float32)
+    comps = np.empty(shape, dtype=np.float32) if out is None else out
     dummy = np.empty((1, 1, 1, 3), dtype=np.uint8)
     shade_frames(
         cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
