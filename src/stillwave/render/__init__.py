@@ -240,6 +240,24 @@ def _size(size: tuple[int, int] | None, images: SceneImages) -> tuple[int, int]:
     return w, h
 
 
+def _shade(images, params_list, t, window, settings, frames, comps) -> None:
+    """One shade_frames call over all sets: the (B, h, w, 3) uint8 frames, or (frames None) the
+    (B, h, w, N_COMPONENTS) float32 components."""
+    h, w = (frames if frames is not None else comps).shape[1:3]
+    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
+    mode = 0 if frames is not None else 1
+    if frames is None:
+        frames = np.empty((1, 1, 1, 3), dtype=np.uint8)
+    if comps is None:
+        comps = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
+    shade_frames(
+        cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
+        images.march, images.reflection, _backdrop(images, window, w, h),
+        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), mode, row_stride(h),
+        frames, comps,
+    )
+
+
 def render_batch(
     images: SceneImages,
     params_list: Sequence[Params],
@@ -253,15 +271,8 @@ def render_batch(
     if len(params_list) == 0:
         raise ValueError("render_batch needs at least one parameter set")
     w, h = _size(size, images)
-    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
     out = np.empty((len(params_list), h, w, 3), dtype=np.uint8)
-    dummy = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
-    shade_frames(
-        cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
-        images.march, images.reflection, _backdrop(images, window, w, h),
-        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, row_stride(h),
-        out, dummy,
-    )
+    _shade(images, params_list, t, window, settings, out, None)
     return out
 
 
@@ -328,14 +339,8 @@ def components_array(
     shape = (len(params_list), h, w, N_COMPONENTS)
     if out is not None and (out.shape != shape or out.dtype != np.float32 or not out.flags.c_contiguous):
         raise ValueError(f"out must be a C-contiguous {shape} float32 array, got {out.shape} {out.dtype}")
-    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
     comps = np.empty(shape, dtype=np.float32) if out is None else out
-    dummy = np.empty((1, 1, 1, 3), dtype=np.uint8)
-    shade_frames(
-        cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
-        images.march, images.reflection, _backdrop(images, window, w, h),
-        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 1, row_stride(h), dummy, comps,
-    )
+    _shade(images, params_list, t, window, settings, None, comps)
     return comps
 
 
