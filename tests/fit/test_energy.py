@@ -121,6 +121,7 @@ def test_block_statistics_fast_path_matches_the_general_one(synth, backbone):
 def test_batched_colour_solve_equals_one_set_at_a_time(synth, backbone):
     """render_solved (one kernel call per chunk, numba block sums and shading) gives what
     render_components + color_stats + solve_colors + Components.shade give set by set."""
+    from stillwave.fit import colors
     from stillwave.fit import energy as energy_mod
     from stillwave.fit.colors import color_stats_batch
     from stillwave.render import components_array, render_components
@@ -140,7 +141,8 @@ def test_batched_colour_solve_equals_one_set_at_a_time(synth, backbone):
     for k, p in enumerate(ps):
         comp = render_components(e.images, p, e.time, size=(s, s), window=e.window, settings=e.settings)
         np.testing.assert_array_equal(comps[k, ..., 0:3], comp.tex)
-        want, got = color_stats(comp, target), color_stats_batch(comps[k : k + 1], target)[0]
+        # the numpy reference (the general path), not color_stats, which now uses the same code
+        want, got = colors._color_stats_general(comp, target, 8), color_stats_batch(comps[k : k + 1], target)[0]
         for name in ("tf", "t1f", "fy", "f1y", "target", "weight"):
             np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-5, atol=1e-6)
         q = solve_colors(want, p, ridge=energy_mod.DEFAULT_RIDGE)

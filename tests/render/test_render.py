@@ -245,7 +245,7 @@ def test_wall_footings_are_the_distinct_column_footing_pairs():
 
 
 def test_reused_scratch_buffers_leave_no_trace(scene):
-    """The spectra and pyramid buffers are kept between calls (render._scratch): a call in
+    """The spectra and pyramid buffers are kept between calls (render.scratch): a call in
     between with other sets, sizes and grids changes nothing, and returned frames are not shared."""
     rng = np.random.default_rng(9)
     a = [Params.from_unit(rng.random(22)) for _ in range(3)]

@@ -75,16 +75,22 @@ def _bounded_lstsq(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray)
 
 def color_stats(comp, target: np.ndarray | None = None, *, blocks: int = 8) -> ColorStats:
     """From :class:`stillwave.render.Components`; ``target`` (h, w, 3) float in [0, 1], default comp.photo."""
-    a = comp.alpha
     p = comp.photo if target is None else target
-    h, w = a.shape
+    h, w = comp.alpha.shape
     if h % blocks == 0 and w % blocks == 0:
-        return _color_stats_blocks(comp.tex, comp.sh_basis, comp.fresnel, a, p, blocks)
+        # the kernel's 12-channel layout, so one implementation (color_stats_batch) serves both
+        packed = np.concatenate([comp.tex, comp.sh_basis, comp.fresnel[..., None], comp.alpha[..., None], comp.photo], -1)
+        return color_stats_batch(np.ascontiguousarray(packed, dtype=np.float32)[None], p, blocks=blocks)[0]
+    return _color_stats_general(comp, p, blocks)
+
+
+def _color_stats_general(comp, p: np.ndarray, blocks: int) -> ColorStats:
+    """color_stats for any size (blocks of unequal sizes), in numpy: the reference."""
     f = comp.fresnel[..., None]
     t = comp.tex
     y = comp.sh_basis
     stacked = np.concatenate([t * f, t * (1 - f), y * f, y * (1 - f), p], axis=-1)
-    m, w = _block_mean(stacked, a, blocks)
+    m, w = _block_mean(stacked, comp.alpha, blocks)
     m, w = m.astype(np.float64), w.astype(np.float64)
     return ColorStats(m[:, 0:3], m[:, 3:6], m[:, 6:10], m[:, 10:14], m[:, 14:17], w)
 
@@ -134,25 +140,6 @@ def color_stats_batch(comps: np.ndarray, target: np.ndarray, *, blocks: int = 8)
         tf, fy = o[:, 1:4] / d, o[:, 4:8] / d
         res.append(ColorStats(tf, o[:, 8:11] / d - tf, fy, o[:, 11:15] / d - fy, o[:, 15:18] / d, sw))
     return res
-
-
-def _color_stats_blocks(t, y, f, a, p, blocks: int) -> ColorStats:
-    """color_stats for sizes divisible by ``blocks``: block sums by einsum, no stacked copy
-    (T (1 - F) and (1 - F) Y as differences of block means; same numbers to float rounding)."""
-    h, w = a.shape
-    bh, bw = h // blocks, w // blocks
-
-    def sums(x, wt):
-        return np.einsum("ibjck,ibjc->ijk", x.reshape(blocks, bh, blocks, bw, -1),
-                         wt.reshape(blocks, bh, blocks, bw)).reshape(-1, x.shape[-1]).astype(np.float64)
-
-    sw = a.reshape(blocks, bh, blocks, bw).sum((1, 3)).reshape(-1).astype(np.float64)
-    ty = np.concatenate([t, y], -1)
-    s_f = sums(ty, a * f)
-    s_a = sums(np.concatenate([ty, p], -1), a)
-    d = np.maximum(sw, 1e-9)[:, None]
-    tf, fy = s_f[:, 0:3] / d, s_f[:, 3:7] / d
-    return ColorStats(tf, s_a[:, 0:3] / d - tf, fy, s_a[:, 3:7] / d - fy, s_a[:, 7:10] / d, sw)
 
 
 @nb.njit(cache=True)
@@ -261,7 +248,7 @@ def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: flo
     Y00, Y1(z) and Y1(y) vary alike over a view of water (the reflected rays all point a little
     above the horizon), so the SH part is ill-conditioned; ``ridge`` (relative to the data's
     scale) pulls the SH coefficients weakly towards ``base``'s instead of to the box's corners.
-    ``compiled``: the numba transliteration (default, ~50x less time per set); False runs the
+    ``compiled``: the numba transliteration (default, about 8x less time per set); False runs the
     numpy reference it is tested against.
     """
     ok = stats.weight > 1e-6 * max(stats.weight.max(), 1e-12)

@@ -13,7 +13,6 @@ measures how well each ranks candidates like ``full`` (Spearman) and how fast it
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -114,7 +113,6 @@ class Energy:
         self.settings = RenderSettings(grid=v.grid, seed=seed, march_steps=v.march_steps)
         self.time = float(time)
         self.lam = lam
-        self._comps_buffers: dict[int, np.ndarray] = {}  # render_solved's components per thread, reused
         self.backbone = backbone if backbone is not None else load_backbone()
         comp = render_components(self.images, Params(), self.time, size=(v.size, v.size), window=self.window, settings=self.settings)
         self.target = np.clip(np.rint(comp.photo * 255.0), 0, 255).astype(np.uint8)
@@ -139,7 +137,7 @@ class Energy:
         ``ridges``: per set, the weight pulling the ill-conditioned SH part of the solve towards the
         set's own colours (default :data:`DEFAULT_RIDGE`); the search treats it as one more number.
         """
-        from ..render import components_array, shade_batch
+        from ..render import N_COMPONENTS, components_array, scratch, shade_batch
 
         s = self.variant.size
         params = list(params)
@@ -151,10 +149,8 @@ class Energy:
         # per set (which cost 2x, far more when another process holds a core); 3 MB per set
         for c0 in range(0, len(params), SOLVE_CHUNK):
             chunk = params[c0 : c0 + SOLVE_CHUNK]
-            # per thread (the search renders on a worker thread): never shared by two calls at once
-            buf = self._comps_buffers.get(threading.get_ident())
-            if buf is None or buf.shape[0] < len(chunk):
-                buf = self._comps_buffers[threading.get_ident()] = np.empty((SOLVE_CHUNK, s, s, 12), dtype=np.float32)
+            # a per-thread buffer kept between calls (the search renders on a worker thread)
+            buf = scratch("solve-components", (SOLVE_CHUNK, s, s, N_COMPONENTS), np.float32)
             comps = components_array(self.images, chunk, self.time, size=(s, s), window=self.window,
                                      settings=self.settings, out=buf[: len(chunk)])
             solved = [

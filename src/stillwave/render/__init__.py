@@ -166,12 +166,13 @@ class Components:
 _WORKSPACE = threading.local()
 
 
-def _scratch(name: str, shape: tuple, dtype) -> np.ndarray:
+def scratch(name: str, shape: tuple, dtype) -> np.ndarray:
     """A per-thread scratch array kept between calls (the last shape of each name only).
 
     The spectra and the pyramid of a 64-candidate batch are ~60 MB; allocated afresh on every
-    call they were page-faulted (and zeroed by the kernel) on every call. Internal use only:
-    nothing returned to a caller lives in one."""
+    call they were page-faulted (and zeroed by the kernel) on every call. For buffers that never
+    outlive the call that fills them (fit.energy.Energy.render_solved uses one too): nothing
+    returned to a caller may live in one."""
     cache = getattr(_WORKSPACE, "arrays", None)
     if cache is None:
         cache = _WORKSPACE.arrays = {}
@@ -192,14 +193,14 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
     index = {s: i for i, s in enumerate(uniq)}
     sp = packed_spectra_batch(
         grid, uniq, settings.spectrum, settings.seed, settings.loop_seconds,
-        out=_scratch("spectra", (len(uniq), 4, grid, grid), np.complex64),
+        out=scratch("spectra", (len(uniq), 4, grid, grid), np.complex64),
     )
     if settings.amplitude != 1.0:
         sp *= np.float32(settings.amplitude)
     fields = ocean_fields(sp, workers=-1, overwrite=True)
     keys = np.array([index[s] for s in states], dtype=np.int64)
     lams = np.array([p.choppiness for p in params_list], dtype=np.float64)
-    pyr = _scratch("pyramid", (b, total), np.float32)
+    pyr = scratch("pyramid", (b, total), np.float32)
     _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, pyr)
     cams = np.stack([Camera.from_params(p, images.aspect).packed() for p in params_list])
     reach = np.empty(b, dtype=np.float64)

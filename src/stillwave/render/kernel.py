@@ -352,6 +352,22 @@ def sample_backdrop(window, photo, mask, out):
             out[j, i, 3] = _gray_bilinear(mask, u, v)
 
 
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
+def _shade_channel(t, y0, y1, y2, y3, s0, s1, s2, s3, fr, oc, alpha, photo):
+    """One colour channel of DESIGN.md's shading, composited and rounded to uint8: texture t, SH
+    basis y0..y3 at the reflected ray, the channel's SH coefficients s0..s3, Fresnel fr, water
+    colour oc, water opacity alpha over the photo's value (the kernel and shade_components)."""
+    shv = y0 * s0 + y1 * s1 + y2 * s2 + y3 * s3
+    refl = REFLECT_TEXTURE_WEIGHT * t + (1.0 - REFLECT_TEXTURE_WEIGHT) * shv
+    col = refl * (fr + (1.0 - fr) * oc)
+    if col < 0.0:
+        col = 0.0
+    elif col > 1.0:
+        col = 1.0
+    o = alpha * col + (1.0 - alpha) * photo
+    return np.uint8(min(255.0, max(0.0, o * 255.0 + 0.5)))
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
 def shade_components(comps, ocs, shs, out):
     """out (B, h, w, 3) uint8: Components.shade of each frame of comps (B, h, w, N_COMPONENTS)
@@ -364,16 +380,10 @@ def shade_components(comps, ocs, shs, out):
             fr = comps[b, j, i, 7]
             al = comps[b, j, i, 8]
             for c in range(3):
-                shv = (comps[b, j, i, 3] * shs[b, 0, c] + comps[b, j, i, 4] * shs[b, 1, c]
-                       + comps[b, j, i, 5] * shs[b, 2, c] + comps[b, j, i, 6] * shs[b, 3, c])
-                refl = REFLECT_TEXTURE_WEIGHT * comps[b, j, i, c] + (1.0 - REFLECT_TEXTURE_WEIGHT) * shv
-                col = refl * (fr + (1.0 - fr) * ocs[b, c])
-                if col < 0.0:
-                    col = 0.0
-                elif col > 1.0:
-                    col = 1.0
-                o = al * col + (1.0 - al) * comps[b, j, i, 9 + c]
-                out[b, j, i, c] = np.uint8(min(255.0, max(0.0, o * 255.0 + 0.5)))
+                out[b, j, i, c] = _shade_channel(
+                    comps[b, j, i, c], comps[b, j, i, 3], comps[b, j, i, 4], comps[b, j, i, 5], comps[b, j, i, 6],
+                    shs[b, 0, c], shs[b, 1, c], shs[b, 2, c], shs[b, 3, c], fr, ocs[b, c], al, comps[b, j, i, 9 + c],
+                )
 
 
 #: Rows per parallel work item (scratch buffers are allocated once per item).
@@ -516,15 +526,10 @@ def _shade_row(
         alpha = sc[q, 5]
         if mode == 0:
             for c in range(3):
-                shv = SH_C0 * shc[fi, 0, c] + b1 * shc[fi, 1, c] + b2 * shc[fi, 2, c] + b3 * shc[fi, 3, c]
-                refl = REFLECT_TEXTURE_WEIGHT * tcol[c] + (1.0 - REFLECT_TEXTURE_WEIGHT) * shv
-                col = refl * (fr + (1.0 - fr) * ocs[fi, c])
-                if col < 0.0:
-                    col = 0.0
-                elif col > 1.0:
-                    col = 1.0
-                o = alpha * col + (1.0 - alpha) * backdrop[j, i, c]
-                out_img[fi, j, i, c] = np.uint8(min(255.0, max(0.0, o * 255.0 + 0.5)))
+                out_img[fi, j, i, c] = _shade_channel(
+                    tcol[c], SH_C0, b1, b2, b3, shc[fi, 0, c], shc[fi, 1, c], shc[fi, 2, c], shc[fi, 3, c],
+                    fr, ocs[fi, c], alpha, backdrop[j, i, c],
+                )
         else:
             for c in range(3):
                 comps[fi, j, i, c] = tcol[c]
