@@ -200,7 +200,7 @@ def test_skipping_unreachable_walls_changes_no_pixel(make_synthetic_scene):
     """Rays that no wall can stop skip the march (kernel.reflect_lookup); with the skip disabled
     (an infinite reach) every frame is the same, bit for bit. Rough water seen from low cameras
     over a near shore: about 15% of the rays skip here (counted when the test was written)."""
-    from stillwave.render import _backdrop, _prepare, _window
+    from stillwave.render.frames import _backdrop, _prepare, _window
     from stillwave.render.kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, shade_frames
 
     photo, mask, refl = make_synthetic_scene(96, 64, shore=0.7)
