@@ -72,12 +72,22 @@ class Camera:
         return np.stack([(sx + 1.0) / 2.0, (1.0 - sy) / 2.0], axis=-1)
 
     def horizon_v(self) -> float:
-        """Normalised image row of the horizon (may lie outside [0, 1])."""
-        a = math.radians(self.angle_deg)
-        # direction with y = 0 in the camera's vertical plane: ndc y = -cot(a)/tan_half... solved exactly:
-        # f.y + y*t*u.y = 0  ->  y = cos(a) / (tan_half * sin(a))
-        y = math.cos(a) / (self.tan_half * math.sin(a))
-        return (1.0 - y) / 2.0
+        """Normalised image row of the horizon (may lie outside [0, 1]); see horizon_v."""
+        return _horizon_v(self.angle_deg, self.fov_deg)
+
+
+def _horizon_v(angle_deg: float, fov_deg: float) -> float:
+    # the direction with y = 0 in the camera's vertical plane: f.y + y * tan_half * u.y = 0,
+    # so its NDC y is cot(a) / tan_half
+    a = math.radians(angle_deg)
+    y_ndc = (math.cos(a) / math.sin(a)) / math.tan(math.radians(fov_deg) / 2)
+    return (1.0 - y_ndc) / 2.0
+
+
+def horizon_v(params: Params) -> float:
+    """Normalised image row (0 top, 1 bottom) of the horizon for params' camera; water lies
+    below it. May lie outside [0, 1] (a camera looking down sees no horizon)."""
+    return _horizon_v(params.angle, params.fov)
 
 
 #: The boundary map's value for a non-water pixel with no water below it in its column.
