@@ -222,6 +222,47 @@ def test_beach_ball_appears_and_is_reflected(scene, page_path, open_page):
     assert vp.eval("SW.state.balls.length") == 1
 
 
+
+def test_ball_count_is_the_shaders(page_path, open_page):
+    """MAX_BALLS is named once (glsl/balls.glsl.js): the page keeps the newest MAX_BALLS balls and
+    its water program's ball arrays have that size (the pipeline checks it when it compiles one)."""
+    vp = open_page(page_path)
+    n = vp.eval("SW_VIEWER.MAX_BALLS")
+    assert n == vp.eval("SW_GLSL.MAX_BALLS") == 8
+    for i in range(n + 2):
+        assert vp.eval(f"SW.addBall({0.05 + 0.09 * i}, 0.8, 0.3)")
+    assert vp.eval("SW.state.balls.length") == n
+    assert vp.eval("SW.state.balls[0].x") == vp.eval("(() => { SW.clearBalls(); SW.addBall(0.23, 0.8, 0.3); return SW.state.balls[0].x; })()")
+    for i in range(n + 2):
+        vp.eval(f"SW.addBall({0.05 + 0.09 * i}, 0.8, 0.3)")
+    vp.frame(1.0)
+    assert vp.eval("SW.glError()") == 0
+    assert vp.errors == []
+
+
+def test_js_camera_matches_python(open_page, page_path):
+    """The page's one camera helper (js/camera.js) against stillwave.render.camera.Camera: axes,
+    tan(fov / 2), and where a ray through (u, v) meets the water plane (the balls' anchor)."""
+    from stillwave.render.camera import Camera
+
+    vp = open_page(page_path)
+    aspect = W / H
+    uv = [(0.5, 0.8), (0.1, 0.95), (0.9, 0.6), (0.37, 0.71)]
+    for p in (TEST_PARAMS, TEST_PARAMS.replace(height=2.5, angle=70.0, fov=80.0)):
+        got = vp.eval("""([p, aspect, uv]) => { const c = SW_VIEWER.camera(p, aspect);
+            return { f: c.f, u: c.u, r: c.r, tanHalf: c.tanHalf, at: uv.map(([x, y]) => c.waterPoint(x, y)),
+                     sky: c.waterPoint(0.5, 0.0) }; }""", [p.to_dict(), aspect, uv])
+        cam = Camera.from_params(p, aspect)
+        np.testing.assert_allclose(got["f"], cam.forward, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got["u"], cam.up, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(got["r"], cam.right, rtol=0, atol=1e-12)
+        assert got["tanHalf"] == pytest.approx(cam.tan_half, rel=1e-12)
+        d = cam.rays(np.array([x for x, _ in uv]), np.array([y for _, y in uv]))
+        t = p.height / -d[:, 1]
+        np.testing.assert_allclose(got["at"], np.stack([t * d[:, 0], t * d[:, 2]], -1), rtol=1e-9, atol=1e-9)
+        assert got["sky"] is None  # the top row looks above the horizon: no water there
+
+
 def test_time_lapse(scene, tmp_path, open_page):
     ph, m, rf = scene
     dusk = TEST_PARAMS.replace(oc_r=0.5, oc_g=0.2, oc_b=0.1, sh0_r=1.9, sh0_g=1.0, sh0_b=0.6, height=7.0)

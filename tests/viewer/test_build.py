@@ -46,6 +46,25 @@ def test_page_is_self_contained():
     assert "connect-src 'none'" in html
 
 
+
+def test_every_viewer_module_is_inlined():
+    """Each js/*.js module is in build.JS_FILES (after the helpers it uses), main.js last, and in
+    the page; the SW_VIEWER namespace is opened once, by core.js."""
+    from stillwave.viewer import build
+
+    pkg = Path(build.__file__).parent
+    modules = sorted(f"js/{p.name}" for p in (pkg / "js").glob("*.js"))
+    assert sorted(n for n in build.JS_FILES if n.startswith("js/")) == modules
+    assert build.JS_FILES[-1] == "js/main.js" and build.JS_FILES.index("js/core.js") < build.JS_FILES.index("js/camera.js")
+    assert len(set(build.JS_FILES)) == len(build.JS_FILES)
+    ph, m, rf = synthetic_scene(64, 36)
+    html = build_viewer_html(ph, m, rf, TEST_PARAMS, ViewerSettings(grid=16))
+    for n in build.JS_FILES:
+        first = (pkg / n).read_text().splitlines()[0]
+        assert first in html, n
+    assert html.count("var SW_VIEWER = {}") == 1
+
+
 def test_bad_settings_are_user_errors():
     ph, m, rf = synthetic_scene(64, 36)
     with pytest.raises(InputError):

@@ -29,8 +29,20 @@ from ..render import RenderSettings
 
 __all__ = ["ViewerSettings", "build_viewer_html", "build_viewer_from_scene", "param_specs_js", "viewer_data"]
 
-#: JS files in the order they are inlined (each defines one global).
-JS_FILES = ("spectrum.js", "gl.js", "app.js")
+#: JS files in the order they are inlined, after the GLSL chunks: spectrum.js and gl.js define one
+#: global each (SWSpectrum, SWGL); the viewer's modules (js/*.js, docs/VIEWER.md "Code layout")
+#: each add to the SW_VIEWER namespace that js/core.js opens; js/main.js wires them and runs last.
+JS_FILES = (
+    "spectrum.js",
+    "gl.js",
+    "js/core.js",
+    "js/camera.js",
+    "js/pipeline.js",
+    "js/controls.js",
+    "js/input.js",
+    "js/api.js",
+    "js/main.js",
+)
 #: GLSL chunk modules (glsl/*.glsl.js), one chunk each, added to SW_GLSL.
 GLSL_FILES = (
     "common.glsl.js",  # the registry and include resolver: first

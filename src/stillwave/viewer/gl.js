@@ -18,14 +18,15 @@ const SWGL = (() => {
     gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, SW_GLSL.source(name, defines), name));
     gl.linkProgram(p);
     if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(`program ${name}: ${gl.getProgramInfoLog(p)}`);
-    const loc = {};
+    const loc = {}, sizes = {};  // sizes: each active uniform's array length (1 for a non-array)
     const n = gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS);
     for (let i = 0; i < n; i++) {
       const info = gl.getActiveUniform(p, i);
       const base = info.name.replace(/\[0\]$/, "");
       loc[base] = gl.getUniformLocation(p, info.name);
+      sizes[base] = info.size;
     }
-    return { p, loc, name, units: {} };
+    return { p, loc, sizes, name, units: {} };
   }
   function texture(gl, w, h, internal, format, type, data, opts = {}) {
     const t = gl.createTexture();

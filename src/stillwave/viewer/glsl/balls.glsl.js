@@ -1,11 +1,13 @@
 /* Objects on the water (paper §6 "Applications", Fig. 9a): beach balls riding the waves, found
  * by the camera, reflection and refraction rays, shaded with the scene's SH light. */
 "use strict";
+// the most balls the shader holds (its uBalls / uBallColor arrays); the page reads it from here
+SW_GLSL.MAX_BALLS = 8;
 SW_GLSL.balls = /* glsl */ `
 #include <constants>
 #include <surface>
 #include <shading>
-const int MAX_BALLS = 8;
+const int MAX_BALLS = ${SW_GLSL.MAX_BALLS};
 const float BALL_FLOAT = 0.5;        // the centre floats this many radii above the local surface
 const float BALL_GORES = 6.0;        // coloured / white panels of a beach ball
 const float BALL_CAP = 0.92;         // |n.y| above this: the white caps

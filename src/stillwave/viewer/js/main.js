@@ -1,0 +1,40 @@
+/* The viewer's wiring: the page model, the canvas and its context, the GPU pipeline, the panel's
+ * controls, the canvas input, the animation loop and window.SW. Runs last. */
+"use strict";
+(function () {
+  const app = SW_VIEWER.model(JSON.parse(document.getElementById("sw-data").textContent),
+    new URLSearchParams(location.search));
+  const ctx = SW_VIEWER.openContext(app);
+  if (!ctx) return;
+  Object.assign(app, ctx);
+  app.pipeline = SW_VIEWER.pipeline(app);
+  app.controls = SW_VIEWER.controls(app);
+  app.input = SW_VIEWER.input(app);
+  const { state, dirty, settings, pipeline, gl } = app;
+
+  let last = null;
+  function tick(now) {
+    if (last !== null && state.playing) {
+      state.time = (state.time + (now - last) / 1000 * state.speed) % settings.loop_seconds;
+      dirty.frame = true;
+    }
+    last = now;
+    if (dirty.frame || dirty.spectrum) pipeline.renderFrame();
+    if (state.frames % 15 === 0) app.controls.setClock();
+    requestAnimationFrame(tick);
+  }
+
+  const ready = (async () => {
+    await pipeline.load();
+    app.controls.build();
+    app.input.bind();
+    pipeline.renderFrame();
+    requestAnimationFrame(tick);
+    const err = gl.getError();
+    if (err) console.error(`WebGL error 0x${err.toString(16)} after the first frame`);
+    return { width: app.outW, height: app.outH, floatLinear: app.floatLinear };
+  })();
+  ready.catch((e) => SW_VIEWER.fail(String(e && e.message || e)));
+
+  window.SW = SW_VIEWER.api(app, ready);
+})();
