@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -29,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from _common import REPO, SHARED, machine  # noqa: E402
 
+from stillwave.masks import is_water  # noqa: E402
 from stillwave.params import GEOMETRY_NAMES, SPEC_BY_NAME, Params  # noqa: E402
 
 RESULTS = REPO / "bench" / "results"
@@ -71,7 +71,7 @@ def mirror_reflection(photo: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """The photo mirrored at each column's shoreline (the paper's dataset approximation)."""
     h, w = mask.shape
     refl = photo.copy()
-    water = mask >= 128
+    water = is_water(mask)
     for x in range(w):
         rows = np.nonzero(water[:, x])[0]
         if len(rows) == 0:

@@ -38,7 +38,7 @@ BLUR_SIGMAS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
 
 
 def _heldout(data: Path | None) -> tuple[np.ndarray, np.ndarray, str]:
-    from stillwave.reflect.dataset import generate, list_shards, load_shard
+    from stillwave_train.reflect.dataset import generate, list_shards, load_shard
 
     if data is not None and list_shards(data, "heldout"):
         root, where = data, str(data)
@@ -79,7 +79,7 @@ def quality(args) -> dict:
     import torch
 
     from stillwave.reflect.build import load_net
-    from stillwave.reflect.train import heldout_masks, water_l1
+    from stillwave_train.reflect.train import heldout_masks, water_l1
 
     torch.set_num_threads(args.threads or torch.get_num_threads())
     x8, y8, where = _heldout(args.data)
@@ -136,7 +136,7 @@ def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
 
         img = load_photo(src)
     else:
-        from stillwave.reflect.dataset import procedural_sky
+        from stillwave_train.reflect.dataset import procedural_sky
 
         img = procedural_sky(0)
     img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA if img.shape[1] > w else cv2.INTER_LINEAR)
@@ -150,6 +150,7 @@ def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
 def child(w: int, h: int, repeat: int, weights: str | None) -> None:
     import torch
 
+    from stillwave.masks import water_fraction
     from stillwave.reflect.build import load_net
     from stillwave.reflect.infer import predict_reflection
 
@@ -164,7 +165,7 @@ def child(w: int, h: int, repeat: int, weights: str | None) -> None:
         times.append(time.perf_counter() - t0)
     assert tex.shape == (h, w, 3)
     rss = peak_rss_mb()
-    print(json.dumps({"times": times, "peak_rss_mb": rss, "threads": torch.get_num_threads(), "water_fraction": float((mask >= 128).mean())}))
+    print(json.dumps({"times": times, "peak_rss_mb": rss, "threads": torch.get_num_threads(), "water_fraction": water_fraction(mask)}))
 
 
 def speed(w: int, h: int, repeat: int, weights: str | None) -> dict:
@@ -204,7 +205,8 @@ def main() -> int:
         return 0
     import torch
 
-    from stillwave.reflect.build import DEFAULT_WEIGHTS, sha256_file
+    from stillwave.provenance import sha256_file
+    from stillwave.reflect.build import DEFAULT_WEIGHTS
 
     wpath = Path(args.weights) if args.weights else DEFAULT_WEIGHTS
     res: dict = {

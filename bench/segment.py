@@ -40,9 +40,11 @@ PHOTOS = SHARED / "photos"
 
 
 def iou(pred: np.ndarray, gt: np.ndarray) -> float:
-    """IoU of mask >= 128 against the label (1 water, 0 not; 255 = ignored)."""
+    """IoU of the mask's water (stillwave.masks.is_water) against the label (1 water, 0 not; 255 = ignored)."""
+    from stillwave.masks import is_water
+
     valid = gt != 255
-    p, g = (pred >= 128) & valid, (gt == 1) & valid
+    p, g = is_water(pred) & valid, (gt == 1) & valid
     u = (p | g).sum()
     return float((p & g).sum() / u) if u else 1.0
 
@@ -50,7 +52,7 @@ def iou(pred: np.ndarray, gt: np.ndarray) -> float:
 def heldout_composites(n: int, held_names: list[str] | None):
     """The training script's held-out composites: same sky/shore photos (recorded with the
     weights: photos held out of training in which the original model sees no water), same seeds."""
-    from stillwave.segment.data import load_small, make_composite, registry_photos, shared_photos
+    from stillwave_train.segment.data import load_small, make_composite, registry_photos, shared_photos
 
     pool = shared_photos(PHOTOS) + registry_photos()
     if held_names is None:
@@ -62,7 +64,7 @@ def heldout_composites(n: int, held_names: list[str] | None):
         held = [p for p in held if p.is_file()]
     if not held:
         return
-    from stillwave.segment.train import teacher_maps
+    from stillwave_train.segment.train import teacher_maps
 
     if not TFLITE.is_file():
         return
@@ -110,8 +112,7 @@ def importer_agreement() -> dict | None:
     except ImportError:
         return None
     from stillwave.io import load_photo
-    from stillwave.segment.build import build_ade20k
-    from stillwave.segment.tflite_import import RuntimeComparison
+    from stillwave_train.segment.tflite_import import RuntimeComparison, build_ade20k
 
     cmp = RuntimeComparison(build_ade20k(TFLITE), TFLITE)
     per = {}
@@ -166,7 +167,8 @@ def main() -> int:
 
     import torch
 
-    from stillwave.segment.build import WATER_RECORD, build_water, build_water_from_tflite
+    from stillwave.segment.build import WATER_RECORD, build_water
+    from stillwave_train.segment.tflite_import import build_water_from_tflite
 
     t0 = time.time()
     rec = json.loads(WATER_RECORD.read_text()) if WATER_RECORD.is_file() else {}

@@ -19,7 +19,7 @@ SHARED_PHOTOS = REPO.parent / "shared" / "photos"
 
 def standin_render(frame, seed: int) -> np.ndarray:
     """A crude water patch: the texture patch blurred with the wind, tinted by the water colour."""
-    from stillwave.reflect.dataset import texture_patch
+    from stillwave_train.reflect.dataset import texture_patch
 
     t = texture_patch(frame).astype(np.float32) / 255.0
     sigma = 0.2 * frame.params.windspeed
@@ -33,6 +33,6 @@ def standin_render(frame, seed: int) -> np.ndarray:
 @pytest.fixture
 def skies_only():
     """Sources when no photo or wallpaper is installed: procedural skies only."""
-    from stillwave.reflect.dataset import collect_sources
+    from stillwave_train.reflect.dataset import collect_sources
 
     return collect_sources(shared_photos=Path("/nonexistent"), wallpaper_dirs=(), n_skies=12)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from stillwave.params import PARAM_SPECS
-from stillwave.reflect import dataset as ds
+from stillwave.render.camera import horizon_v
+from stillwave_train.reflect import dataset as ds
 
 from .conftest import standin_render
 
@@ -61,7 +62,7 @@ def test_frames_put_the_patch_below_a_straight_boundary_under_the_horizon(skies_
         x0, y0, x1, y1 = f.window
         fh, fw = f.mask.shape
         assert 0 <= x0 < x1 <= 1 and 0 <= y0 < y1 <= 1
-        assert y0 >= f.boundary_v >= ds.horizon_v(f.params)
+        assert y0 >= f.boundary_v >= horizon_v(f.params)
         # square output pixels: the window has the patch's aspect in frame pixels
         assert (x1 - x0) * fw == pytest.approx((y1 - y0) * fh, rel=0.02)
         assert (x1 - x0) * fw >= ds.PATCH - 1  # the texture is not upsampled much

@@ -23,7 +23,7 @@ pytestmark = [
 
 
 def _calm_pairs(n: int = 8):
-    from stillwave.reflect import dataset as ds
+    from stillwave_train.reflect import dataset as ds
 
     pytest.importorskip("stillwave.render")
     sources = ds.collect_sources(n_skies=8)

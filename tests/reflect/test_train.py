@@ -9,10 +9,10 @@ import pytest
 import torch
 
 from stillwave.errors import InputError
-from stillwave.reflect import dataset as ds
+from stillwave_train.reflect import dataset as ds
 from stillwave.reflect.build import load_net, save_weights
 from stillwave.reflect.net import NetConfig, ReflectionUNet
-from stillwave.reflect.train import DataPool, build_argparser, progress, train, water_l1
+from stillwave_train.reflect.train import DataPool, build_argparser, progress, train, water_l1
 
 from .conftest import standin_render
 
@@ -63,7 +63,7 @@ def test_train_resume_and_export(tmp_path, tiny_data):
     assert any("heldout_l1" in r for r in rows)
     assert (tmp_path / "run" / "curve.png").is_file() and (tmp_path / "w_training.png").is_file()
     meta = json.loads((tmp_path / "w.json").read_text())
-    assert meta["command"].startswith("python -m stillwave.reflect.train") and meta["commit"]
+    assert meta["command"].startswith("python -m stillwave_train.reflect.train") and meta["commit"]
     net = load_net(out)
     assert net.cfg == NetConfig(4, 4, 4, 8) and not net.training
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stillwave.segment.data import IGNORE, make_composite, pseudo_label, random_params
+from stillwave_train.segment.data import IGNORE, make_composite, pseudo_label, random_params
 
 
 def test_pseudo_label_keeps_only_confident_pixels():
@@ -42,7 +42,7 @@ def test_composite_label_is_water_below_the_shoreline_and_ignores_the_photos_own
 
 
 def test_dry_land_augmentation():
-    from stillwave.segment.data import augment_dry
+    from stillwave_train.segment.data import augment_dry
 
     sky = np.random.default_rng(1).integers(0, 255, (200, 260, 3), dtype=np.uint8)
     # Off (the default) leaves the random stream alone: the same composite as before the option.
@@ -60,7 +60,7 @@ def test_dry_land_augmentation():
 def test_mining_keeps_the_hardest_composites_with_a_cap_per_photo(tmp_path):
     import json
 
-    from stillwave.segment.train import mine_composites
+    from stillwave_train.segment.train import mine_composites
 
     # Six 64x64 composites: water fills the lowest `n` rows; the predictor calls the lower
     # half water. Two sky photos, drawn per composite as make_composites draws them.

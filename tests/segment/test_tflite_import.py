@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stillwave.segment.tflite_import import read_tflite, state_dict_from_tflite
+from stillwave_train.segment.tflite_import import read_tflite, state_dict_from_tflite
 
 
 def test_flatbuffer_reader_sees_the_graph(tflite_path):
@@ -58,8 +58,7 @@ def test_class_map_agrees_with_tflite_runtime(tflite_path, photo_paths):
     import torch
 
     from stillwave.io import load_photo
-    from stillwave.segment.build import build_ade20k
-    from stillwave.segment.tflite_import import RuntimeComparison, simulate_activation_quantization
+    from stillwave_train.segment.tflite_import import RuntimeComparison, build_ade20k, simulate_activation_quantization
 
     net = build_ade20k(tflite_path)
     _, facts = state_dict_from_tflite(tflite_path)

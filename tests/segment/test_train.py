@@ -14,7 +14,7 @@ def _ckpt(seed: int, step: int) -> dict:
 
 
 def test_swa_export_is_the_mean_of_the_snapshots_from_a_step_on(tmp_path):
-    from stillwave.segment.train import export
+    from stillwave_train.segment.train import export
 
     (tmp_path / "snapshots").mkdir()
     torch.save(_ckpt(1, 10), tmp_path / "snapshots" / "step00010.pt")  # before swa_from: left out
@@ -34,7 +34,7 @@ def test_swa_export_is_the_mean_of_the_snapshots_from_a_step_on(tmp_path):
 
 
 def test_init_checkpoint_averages_the_weights_and_keeps_the_step(tmp_path):
-    from stillwave.segment.train import _init_checkpoint
+    from stillwave_train.segment.train import _init_checkpoint
 
     torch.save(_ckpt(1, 771), tmp_path / "a.pt")
     torch.save(_ckpt(2, 1271), tmp_path / "b.pt")

@@ -7,26 +7,18 @@ Nothing is ever downloaded; a user may point to other weights with ``--weights``
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..provenance import sha256_file
 from .net import NetConfig, ReflectionUNet
 
 __all__ = ["WEIGHTS_DIR", "DEFAULT_WEIGHTS", "build_net", "load_net", "save_weights", "sha256_file"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "reflect_unet.safetensors"
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def build_net(cfg: NetConfig | None = None) -> ReflectionUNet:
@@ -72,7 +64,7 @@ def load_net(path: str | Path | None = None, *, check_sha256: bool = True) -> Re
         if path == DEFAULT_WEIGHTS:
             raise InputError(
                 f"the reflection network's weights are missing ({path}); reinstall stillwave or train them with "
-                "`python -m stillwave.reflect.train`"
+                "`python -m stillwave_train.reflect.train`"
             )
         raise InputError(f"weights file not found: {path}")
     meta_p = _meta_path(path)

@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 import torch
 
+from .. import tiling
 from ..errors import NoWaterError
 from .net import ReflectionUNet, fuse_batchnorm
 
@@ -63,11 +64,7 @@ def patch_origins(length: int, patch: int = PATCH, overlap: float = OVERLAP) -> 
     Stride is ``round(patch·(1 − overlap))``; the last patch is aligned to the end so every
     pixel is covered. A length shorter than the patch gives one origin (the caller pads).
     """
-    if length <= patch:
-        return [0]
-    stride = max(1, int(round(patch * (1.0 - overlap))))
-    n = math.ceil((length - patch) / stride)
-    return sorted({min(i * stride, length - patch) for i in range(n + 1)})
+    return tiling.patch_origins(length, patch, int(round(patch * (1.0 - overlap))))
 
 
 def gaussian_window(patch: int = PATCH, sigma: float = 0.25) -> np.ndarray:

@@ -6,7 +6,6 @@ after checking their sha256. Nothing is ever downloaded.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
@@ -14,40 +13,16 @@ import numpy as np
 import torch
 
 from ..errors import InputError
-from .net import DeepLabV3MobileNetV2, WaterNet
+from ..provenance import sha256_file as _sha256
+from .net import WaterNet
 
-__all__ = ["WEIGHTS_DIR", "WATER_WEIGHTS", "build_ade20k", "build_water", "build_random_water", "BUILDERS",
+__all__ = ["WEIGHTS_DIR", "WATER_WEIGHTS", "build_water", "build_random_water", "BUILDERS",
            "load_water_state", "save_water_weights"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 #: The shipped, fine-tuned water model and its provenance record (sha256, command, commit).
 WATER_WEIGHTS = WEIGHTS_DIR / "segment_water.safetensors"
 WATER_RECORD = WEIGHTS_DIR / "segment_water.json"
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def build_ade20k(tflite_path: str | Path) -> DeepLabV3MobileNetV2:
-    """The 32-class ADE20K network with weights dequantised from the TFLite model."""
-    from .tflite_import import state_dict_from_tflite
-
-    sd, _ = state_dict_from_tflite(tflite_path)
-    net = DeepLabV3MobileNetV2()
-    net.load_state_dict({k: torch.from_numpy(v) for k, v in sd.items()})
-    return net.eval()
-
-
-def build_water_from_tflite(tflite_path: str | Path) -> WaterNet:
-    """The water head initialised from the ADE20K model (the start of fine-tuning)."""
-    net = WaterNet()
-    net.deeplab.load_state_dict(build_ade20k(tflite_path).state_dict())
-    return net.eval()
 
 
 def build_random_water(seed: int = 0) -> WaterNet:
@@ -107,8 +82,6 @@ def save_water_weights(net: WaterNet, path: str | Path, *, half: bool = True) ->
 
 BUILDERS = {
     "water": build_water,
-    "ade20k": build_ade20k,
-    "water_from_tflite": build_water_from_tflite,
     "random": build_random_water,
 }
 

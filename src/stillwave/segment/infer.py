@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from ..errors import NoWaterError
+from ..tiling import patch_origins
 
 __all__ = [
     "PatchSettings", "SegmentResult", "NetPredictor", "onnx_bytes", "onnxruntime_available", "segment_water", "water_probability",
@@ -93,16 +94,6 @@ def pyramid_sizes(width: int, height: int, *, base: int = 512, max_edge: int = 4
         sizes.append((max(1, math.ceil(w / 2)), max(1, math.ceil(h / 2))))
     kept = [s for s in sizes if max(s) <= max_edge]
     return kept[::-1]
-
-
-def patch_origins(n: int, patch: int, stride: int) -> list[int]:
-    """Start offsets along one axis of length n: a regular grid, the last patch flush with the end."""
-    if n <= patch:
-        return [0]
-    xs = list(range(0, n - patch + 1, stride))
-    if xs[-1] != n - patch:
-        xs.append(n - patch)
-    return xs
 
 
 def _resize(img: np.ndarray, size: tuple[int, int], interp: int) -> np.ndarray:

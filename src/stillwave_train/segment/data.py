@@ -19,6 +19,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from stillwave.masks import is_water
+
 __all__ = ["registry_photos", "shared_photos", "load_small", "random_params", "make_composite",
            "pseudo_label", "augment_dry", "IGNORE", "EVAL_PHOTOS"]
 
@@ -68,7 +70,7 @@ def registry_photos(*, include_eval: bool = False) -> list[Path]:
 
 def load_small(path: str | Path, longest: int = 1024) -> np.ndarray:
     """(h, w, 3) uint8 sRGB, upright, longest edge at most `longest`."""
-    from ..io import load_photo
+    from stillwave.io import load_photo
 
     img = load_photo(path)
     h, w = img.shape[:2]
@@ -90,7 +92,7 @@ def random_params(rng: np.random.Generator, *, angle: float | None = None):
     """Random renderer parameters from the valid ranges; the water colour from a bluish,
     not too bright or vivid HSV subspace; SH from random colours on the upper hemisphere
     (supplemental, "Dataset for texture image generation")."""
-    from ..params import PARAM_NAMES, Params
+    from stillwave.params import PARAM_NAMES, Params
 
     u = rng.random(len(PARAM_NAMES))
     p = Params.from_unit(u)
@@ -147,7 +149,7 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     haze / recolour: probabilities of the dry-land augmentations (`augment_dry`; 0: none,
     and the random stream is then exactly the one without them).
     -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not, IGNORE)."""
-    from ..render import RenderSettings, SceneImages, render_frame
+    from stillwave.render import RenderSettings, SceneImages, render_frame
 
     H = W = size
     h, w = sky.shape[:2]
@@ -164,7 +166,7 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
         frame = augment_dry(frame, rng, haze=haze, recolour=recolour)
 
     # Camera first: the shoreline must lie below its horizon, or the renderer draws no water.
-    from ..params import SPEC_BY_NAME
+    from stillwave.params import SPEC_BY_NAME
 
     fov = rng.uniform(SPEC_BY_NAME["fov"].lo, SPEC_BY_NAME["fov"].hi)
     angle = rng.uniform(75.0, 96.0) if rng.random() < 0.8 else rng.uniform(SPEC_BY_NAME["angle"].lo, 100.0)
@@ -184,13 +186,14 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     st = settings or RenderSettings(grid=256, seed=int(rng.integers(1 << 30)), march_steps=24)
     img = render_frame(SceneImages.from_arrays(frame, mask, refl), params, float(rng.uniform(0, 8)), size=(W, H),
                        settings=st)
-    label = (mask >= 128).astype(np.uint8)
+    label = is_water(mask).astype(np.uint8)
     if objects is not None and rng.random() < 0.35:
         img, label = _paste_objects(img, label, objects, rng)
     if wcrop is not None:
         wf = cv2.resize(np.ascontiguousarray(wcrop), (W, H), interpolation=cv2.INTER_LINEAR)
-        wet = (wf >= 26) & (mask < 128)  # P(water) >= 0.1 under the original model, above the shoreline
-        label[(cv2.dilate(wet.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & (mask < 128)] = IGNORE
+        dry = ~is_water(mask)
+        wet = (wf >= 26) & dry  # P(water) >= 0.1 under the original model, above the shoreline
+        label[(cv2.dilate(wet.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0) & dry] = IGNORE
     return np.ascontiguousarray(img), label
 
 

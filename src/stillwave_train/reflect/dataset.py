@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import colorsys
-import hashlib
 import io as _io
 import json
 import math
@@ -31,7 +30,10 @@ from typing import Callable, Sequence
 import cv2
 import numpy as np
 
-from ..params import PARAM_SPECS, Params
+import stillwave
+from stillwave.params import PARAM_SPECS, Params
+from stillwave.provenance import git_label, sha256_bytes, sha256_file
+from stillwave.render.camera import horizon_v
 
 __all__ = [
     "Source",
@@ -52,7 +54,7 @@ PATCH = 224
 HELDOUT_FRACTION = 0.15
 #: Longest side at which source images are cached (the largest frame needs ~1500 px).
 SOURCE_SIDE = 1600
-#: Repository root (src/stillwave/reflect/dataset.py -> repo), for ../shared/photos.
+#: Repository root (src/stillwave_train/reflect/dataset.py -> repo), for ../shared/photos.
 REPO_ROOT = Path(__file__).resolve().parents[3]
 WALLPAPER_DIRS = (Path("/usr/share/wallpapers"), Path("/usr/share/backgrounds"))
 N_SKIES = 40
@@ -133,7 +135,7 @@ def split_of(key: str, heldout_fraction: float = HELDOUT_FRACTION) -> str:
     Light and dark variants of one wallpaper (``_dark``, ``-d``/``-l``) share their split.
     """
     base = re.sub(r"(_dark|-d|-l)$", "", key)
-    h = int(hashlib.sha256(base.encode()).hexdigest()[:8], 16) / 0xFFFFFFFF
+    h = int(sha256_bytes(base.encode())[:8], 16) / 0xFFFFFFFF
     return "heldout" if h < heldout_fraction else "train"
 
 
@@ -202,7 +204,7 @@ def load_source(src: Source, cache_dir: Path | None = None) -> np.ndarray:
         if f is not None and f.is_file():
             img = cv2.cvtColor(cv2.imread(str(f), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
         else:
-            from ..io import load_photo
+            from stillwave.io import load_photo
 
             img = load_photo(src.path)
             s = SOURCE_SIDE / max(img.shape[:2])
@@ -216,9 +218,6 @@ def load_source(src: Source, cache_dir: Path | None = None) -> np.ndarray:
 
 
 # --- random parameters ---------------------------------------------------------------------------
-_SPEC = {s.name: s for s in PARAM_SPECS}
-
-
 def _sh_from_hemisphere(rng: np.random.Generator, n_points: int = 6) -> np.ndarray:
     """(4, 3) SH coefficients (Y00, Y1z, Y1x, Y1y; RGB) projected from random colours at random
     points of the upper hemisphere (supplemental): a smooth random sky light."""
@@ -258,13 +257,6 @@ def sample_params(rng: np.random.Generator) -> Params:
     sh[0] = np.clip(sh[0], 0.0, 2.0)
     sh[1:] = np.clip(sh[1:], -1.0, 1.0)
     return p.replace(windspeed=ws, choppiness=float(rng.uniform(0.0, 3.0))).with_colors(oc, sh)
-
-
-def horizon_v(params: Params) -> float:
-    """Normalised image row (0 top, 1 bottom) of the horizon; water lies below it."""
-    a = math.radians(params.angle)
-    y_ndc = (math.cos(a) / math.sin(a)) / math.tan(math.radians(params.fov) / 2)
-    return (1.0 - y_ndc) / 2.0
 
 
 @dataclass(frozen=True)
@@ -345,7 +337,7 @@ Renderer = Callable[[Frame, int], np.ndarray]
 
 def render_with_stillwave(frame: Frame, seed: int) -> np.ndarray:
     """(PATCH, PATCH, 3) uint8: the water patch rendered by our offline renderer."""
-    from ..render import RenderSettings, SceneImages, render_frame
+    from stillwave.render import RenderSettings, SceneImages, render_frame
 
     images = SceneImages.from_arrays(frame.photo, frame.mask, frame.texture)
     settings = RenderSettings(seed=int(seed))
@@ -414,7 +406,7 @@ def _shard_rng(seed: int, split: str, index: int) -> np.random.Generator:
 
 
 def write_shard(path: Path, inputs: np.ndarray, targets: np.ndarray, meta: list[dict]) -> None:
-    from ..io import atomic_write_bytes
+    from stillwave.io import atomic_write_bytes
 
     buf = _io.BytesIO()
     np.savez(buf, input=inputs, target=targets, meta=np.array(json.dumps(meta)))
@@ -477,21 +469,8 @@ def generate(
     return written
 
 
-def _git_head() -> str:
-    import subprocess
-
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--", "src/stillwave/render"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=10
-        ).stdout.strip()
-        return head + ("+dirty(src/stillwave/render)" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m stillwave.reflect.dataset", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m stillwave_train.reflect.dataset", description=__doc__.split("\n\n")[0])
     ap.add_argument("root", type=Path, help="dataset folder (e.g. data/reflect)")
     ap.add_argument("--train-shards", type=int, default=100)
     ap.add_argument("--heldout-shards", type=int, default=8)
@@ -506,13 +485,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     (args.root / "sources.json").write_text(
         json.dumps([{"key": s.key, "path": s.path, "kind": s.kind, "split": split_of(s.key)} for s in sources], indent=1)
     )
-    render_dir = Path(__file__).resolve().parent.parent / "render"
+    render_dir = Path(stillwave.__file__).resolve().parent / "render"
     manifest = {
-        "command": "python -m stillwave.reflect.dataset " + " ".join(sys.argv[1:] if argv is None else argv),
+        "command": "python -m stillwave_train.reflect.dataset " + " ".join(sys.argv[1:] if argv is None else argv),
         "seed": args.seed,
         "shard_size": args.shard_size,
-        "renderer_sha256": {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(render_dir.glob("*.py"))},
-        "commit": _git_head(),
+        "renderer_sha256": {p.name: sha256_file(p) for p in sorted(render_dir.glob("*.py"))},
+        "commit": git_label("src/stillwave/render", cwd=REPO_ROOT),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     (args.root / "manifest.json").write_text(json.dumps(manifest, indent=1))

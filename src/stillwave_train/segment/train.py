@@ -1,7 +1,7 @@
 """Fine-tune the water head of the ADE20K DeepLab on synthetic composites and pseudo-labelled
 real photos (paper supplemental, "Dataset for water segmentation"). Resumable.
 
-    python -m stillwave.segment.train --cache CACHE --minutes 50
+    python -m stillwave_train.segment.train --cache CACHE --minutes 50
 
 Stages (each skips what CACHE already holds, so an interrupted run picks up where it was):
   1. pseudo-labels: the original model's confident water / not-water on every real photo;
@@ -14,16 +14,19 @@ Stages (each skips what CACHE already holds, so an interrupted run picks up wher
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import shutil
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from stillwave.masks import is_water
+from stillwave.provenance import git_commit
 
 REPO = Path(__file__).resolve().parents[3]
 DEFAULT_TFLITE = REPO / ".." / "shared" / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
@@ -41,9 +44,9 @@ def _save_npz(path: Path, **arrs) -> None:
 
 # --- stage 1: pseudo-labels ------------------------------------------------------------------
 def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 1024) -> list[Path]:
-    from .build import build_water_from_tflite
+    from .tflite_import import build_water_from_tflite
     from .data import load_small, pseudo_label
-    from .infer import NetPredictor, PatchSettings, water_probability
+    from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
 
     out_dir = cache / "pseudo"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -67,16 +70,14 @@ def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 7
     """The original model's water probability (uint8, 255 = 1) on each photo as
     data.load_small(p, longest) loads it; cached. Composites use it to ignore a sky photo's
     own water instead of calling it dry."""
-    from .build import build_water_from_tflite
+    from .tflite_import import build_water_from_tflite
     from .data import load_small
-    from .infer import NetPredictor, PatchSettings, water_probability
+    from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
 
     d = cache / f"teacher{longest}"
     d.mkdir(parents=True, exist_ok=True)
     teacher, out = None, {}
     for p in photos:
-        import hashlib
-
         f = d / (hashlib.sha1(str(p).encode()).hexdigest()[:16] + ".npy")
         if not f.exists():
             if teacher is None:
@@ -125,7 +126,7 @@ def mine_composites(cache: Path, pools: list[tuple[list[Path], int]], photos: li
     pools: (files, seed) of each make_composites call (the seed recovers each file's photo).
     Only training photos are involved; held-out composites are never looked at. The
     selection (file, photo, IoU) is written to CACHE/mined.json; cached like the rest."""
-    from .infer import water_probability
+    from stillwave.segment.infer import water_probability
 
     rec_f = cache / "mined.json"
     if rec_f.exists():
@@ -138,7 +139,7 @@ def mine_composites(cache: Path, pools: list[tuple[list[Path], int]], photos: li
             k = int(np.random.default_rng([seed, i]).integers(len(photos)))  # as make_composites drew it
             z = np.load(f)
             lab = z["label"]
-            m = water_probability(z["image"], predict).mask >= 128
+            m = is_water(water_probability(z["image"], predict).mask)
             valid = lab != 255
             g = (lab == 1) & valid
             u = int((m & valid | g).sum())
@@ -199,7 +200,7 @@ def _loss(net, x, y):
     import torch
     import torch.nn.functional as F
 
-    from .net import tf_resize_bilinear
+    from stillwave.segment.net import tf_resize_bilinear
 
     logit = tf_resize_bilinear(net(x), x.shape[-2:])[:, 0]
     valid = y != 255
@@ -213,7 +214,7 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
           snapshots: bool = False) -> Path:
     import torch
 
-    from .build import build_water_from_tflite
+    from .tflite_import import build_water_from_tflite
 
     torch.set_num_threads(1)
     torch.manual_seed(seed)
@@ -285,6 +286,12 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
     return ckpt
 
 
+def _blend(sd: dict, other: dict, w: float) -> dict:
+    """(1 - w) * sd + w * other for the floating-point tensors of two state dicts of one
+    network (float32); the others (BatchNorm counters) are sd's."""
+    return {k: ((1.0 - w) * v.float() + w * other[k].float()) if v.is_floating_point() else v for k, v in sd.items()}
+
+
 def _init_checkpoint(ckpt: Path, src: Path, average: Path | None, w: float) -> None:
     """A new run's starting checkpoint: `src` (weights, step, optimiser state and schedule),
     its weights optionally averaged with `average`'s (weight w), e.g. the shipped "soup"."""
@@ -293,30 +300,22 @@ def _init_checkpoint(ckpt: Path, src: Path, average: Path | None, w: float) -> N
     st = torch.load(src, weights_only=False)
     if average is not None:
         other = torch.load(average, weights_only=False)["net"]
-        st["net"] = {k: ((1.0 - w) * v.float() + w * other[k].float()) if v.is_floating_point() else v
-                     for k, v in st["net"].items()}
+        st["net"] = _blend(st["net"], other, w)
     st["init"] = {"from": str(src), "average": str(average) if average else None, "average_weight": w if average else None}
     torch.save(st, ckpt)
     _log(f"initialised {ckpt} from {src}" + (f" averaged with {average} (weight {w})" if average else ""))
 
 
 # --- stage 4: export -------------------------------------------------------------------------
-def _git_commit() -> tuple[str, bool]:
-    """HEAD and whether the segmentation code differs from it."""
-    try:
-        commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
-        dirty = bool(subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "src/stillwave/segment"],
-                                    capture_output=True, text=True).stdout.strip())
-    except Exception:
-        commit, dirty = "unknown", True
-    return commit, dirty
+#: The code whose changes make a provenance record "modified since commit".
+CODE_PATHS = ("src/stillwave/segment", "src/stillwave_train/segment")
 
 
 def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
     import torch
 
-    from .build import save_water_weights
-    from .net import WaterNet
+    from stillwave.segment.build import save_water_weights
+    from stillwave.segment.net import WaterNet
 
     st = torch.load(cache / "checkpoint.pt", weights_only=False)
     net = WaterNet()
@@ -343,14 +342,12 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
         # checkpoint of the same network, e.g. the one this run resumed from.
         path, w = avg
         other = torch.load(path, weights_only=False)
-        sd = {k: ((1.0 - w) * v.float() + w * other["net"][k].float()) if v.is_floating_point() else v
-              for k, v in st["net"].items()}
-        net.load_state_dict(sd)
+        net.load_state_dict(_blend(st["net"], other["net"], w))
         info["averaged_with"] = {"checkpoint": str(path), "checkpoint_steps": int(other["step"]), "its_weight": w}
     else:
         net.load_state_dict(st["net"])
     sha = save_water_weights(net, out)
-    commit, dirty = info.pop("commit", None) or _git_commit()
+    commit, dirty = info.pop("commit", None) or git_commit(*CODE_PATHS, cwd=REPO)
     rec = {
         "file": out.name,
         "sha256": sha,
@@ -358,7 +355,7 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
         "dtype": "float16",
         "architecture": "stillwave.segment.net.WaterNet (DeepLabV3+ MobileNetV2, OS16, water head over ADE20K classes 22, 27)",
         "origin": "fine-tuned from deeplabv3_mnv2_ade20k_uint8.tflite (mlcommons/mobile_models, Apache-2.0); see segment_NOTICE",
-        "command": "python -m stillwave.segment.train " + " ".join(argv),
+        "command": "python -m stillwave_train.segment.train " + " ".join(argv),
         "git_commit": commit,
         "code_modified_since_commit": dirty,
         "steps": int(st["step"]),
@@ -371,7 +368,7 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="python -m stillwave.segment.train", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m stillwave_train.segment.train", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cache", type=Path, required=True, help="folder for pseudo-labels, composites and the checkpoint")
     ap.add_argument("--tflite", type=Path, default=DEFAULT_TFLITE, help="the ADE20K model (shared/models)")
@@ -418,7 +415,7 @@ def main(argv: list[str] | None = None) -> int:
     from .data import registry_photos, shared_photos
 
     a.cache.mkdir(parents=True, exist_ok=True)
-    start_commit = _git_commit()  # the code this run starts from is what trained the weights
+    start_commit = git_commit(*CODE_PATHS, cwd=REPO)  # the code this run starts from is what trained the weights
     shared = shared_photos(a.photos)
     reg = registry_photos()
     # Sky/shore sources: held-out composites use photos no training composite uses.
@@ -439,8 +436,8 @@ def main(argv: list[str] | None = None) -> int:
                                      size=a.size, seed=a.seed + 2000,
                                      water=water, haze=a.haze, recolour=a.recolour)
         if a.mine:
-            from .build import build_water
-            from .infer import NetPredictor
+            from stillwave.segment.build import build_water
+            from stillwave.segment.infer import NetPredictor
 
             half = a.mine // 2
             pools = [(make_composites(a.cache, "mine_plain", half, syn_src, size=a.size, seed=a.seed + 3000, water=water), a.seed + 3000),

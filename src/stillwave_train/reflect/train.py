@@ -7,7 +7,7 @@ decay) ends after ``--steps`` or ``--budget-minutes`` of training time, whicheve
 ``--max-minutes`` bounds one invocation's wall time. It trains on random crops of the 224×224 pairs (the network is fully
 convolutional; crops cost less per step on 2 cores) and evaluates on whole held-out pairs.
 
-    python -m stillwave.reflect.train --data data/reflect --run runs/reflect \\
+    python -m stillwave_train.reflect.train --data data/reflect --run runs/reflect \\
         --steps 3000 --export src/stillwave/weights/reflect_unet.safetensors
 """
 
@@ -18,7 +18,7 @@ import json
 import math
 import os
 import shlex
-import subprocess
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -27,9 +27,11 @@ from typing import Sequence
 import numpy as np
 import torch
 
-from .build import build_net, save_weights
+from stillwave.provenance import git_label
+from stillwave.reflect.build import build_net, save_weights
+from stillwave.reflect.net import LAMBDA_NON_WATER, NetConfig, ReflectionUNet, masked_l1
+
 from .dataset import PATCH, list_shards, load_shard, random_mask
-from .net import LAMBDA_NON_WATER, NetConfig, ReflectionUNet, masked_l1
 
 __all__ = ["DataPool", "train", "evaluate", "heldout_masks", "water_l1", "main"]
 
@@ -127,16 +129,10 @@ def _lr_at(step: int, p: float, lr: float, warmup: int = 50) -> float:
     return lr * w * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * p)))
 
 
-def _git_commit() -> str:
-    root = Path(__file__).resolve().parents[3]
-    try:
-        c = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10).stdout.strip()
-        d = subprocess.run(
-            ["git", "status", "--porcelain", "--", "src/stillwave/reflect"], cwd=root, capture_output=True, text=True, timeout=10
-        ).stdout.strip()
-        return c + ("+dirty(src/stillwave/reflect)" if d else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
+#: Repository root (src/stillwave_train/reflect/train.py -> repo).
+REPO_ROOT = Path(__file__).resolve().parents[3]
+#: The code whose changes mark a provenance record's commit "+dirty(...)".
+CODE_PATHS = ("src/stillwave/reflect", "src/stillwave_train/reflect")
 
 
 def plot_curve(log_path: Path, out_png: Path) -> None:
@@ -249,24 +245,22 @@ def train(args: argparse.Namespace) -> dict:
         out = Path(args.export)
         heldout = evaluate(net, ev_x, ev_y, ev_m) if n_eval else None
         prov = {
-            "command": "python -m stillwave.reflect.train " + " ".join(shlex.quote(a) for a in args.argv),
-            "commit": _git_commit(),
+            "command": "python -m stillwave_train.reflect.train " + " ".join(shlex.quote(a) for a in args.argv),
+            "commit": git_label(*CODE_PATHS, cwd=REPO_ROOT),
             "trained": {**result, "batch": args.batch, "crop": args.crop, "lr": args.lr, "loss": f"masked L1, lambda={LAMBDA_NON_WATER}"},
             "dataset": {"root": str(args.data), "train_pairs": len(pool), "heldout_pairs": len(held), "train_sources": len(set(pool.sources)), "heldout_sources": len(set(held.sources))},
             "heldout_l1_first_pairs": {"n": n_eval, "l1": heldout},
             "torch": torch.__version__,
         }
         meta = save_weights(net.eval(), out, prov)
-        import shutil
-
         shutil.copyfile(run / "curve.png", out.with_name(out.stem + "_training.png"))
         print(f"wrote {out} ({meta['size_bytes'] / 1e6:.2f} MB, sha256 {meta['sha256'][:12]}…)", flush=True)
     return result
 
 
 def build_argparser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m stillwave.reflect.train", description="Train the reflection network (resumable).")
-    ap.add_argument("--data", type=Path, required=True, help="dataset folder written by stillwave.reflect.dataset")
+    ap = argparse.ArgumentParser(prog="python -m stillwave_train.reflect.train", description="Train the reflection network (resumable).")
+    ap.add_argument("--data", type=Path, required=True, help="dataset folder written by stillwave_train.reflect.dataset")
     ap.add_argument("--run", type=Path, required=True, help="run folder: checkpoint, log.jsonl, curve.png")
     ap.add_argument("--steps", type=int, default=3000, help="total optimiser steps (the schedule's length)")
     ap.add_argument("--batch", type=int, default=12)

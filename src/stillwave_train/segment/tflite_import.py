@@ -8,17 +8,17 @@ dequantised as ``scale * (q - zero_point)``; int32 biases as ``scale * q``.
 
 from __future__ import annotations
 
-import hashlib
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from stillwave.errors import InputError
+from stillwave.provenance import sha256_file
 
 __all__ = ["TFLiteModel", "QTensor", "Op", "read_tflite", "state_dict_from_tflite", "simulate_activation_quantization",
-           "ADE20K_SHA256"]
+           "ADE20K_SHA256", "build_ade20k", "build_water_from_tflite", "RuntimeComparison", "AGREEMENT_SIZE"]
 
 #: sha256 of deeplabv3_mnv2_ade20k_uint8.tflite (shared/models/SOURCE.md).
 ADE20K_SHA256 = "2d58c681d81b5e181816b81cc815b82edf3daad905b4d7d35afade80aee93b5f"
@@ -189,14 +189,6 @@ def read_tflite(path: str | Path) -> TFLiteModel:
     return TFLiteModel(tensors, ops, [int(x) for x in sub.vector(1, np.int32)], [int(x) for x in sub.vector(2, np.int32)])
 
 
-def file_sha256(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 # --- mapping onto stillwave.segment.net.DeepLabV3MobileNetV2 ------------------------------
 
 def _conv_weight(t: QTensor, depthwise: bool) -> np.ndarray:
@@ -211,7 +203,7 @@ def state_dict_from_tflite(path: str | Path, *, check_sha256: bool = True) -> tu
     graph facts the network relies on (strides, dilations, align_corners), checked against
     the flatbuffer, plus the activation quantisation of each layer output (for the
     quantisation-simulating reference mode used to compare with the TFLite runtime)."""
-    if check_sha256 and file_sha256(path) != ADE20K_SHA256:
+    if check_sha256 and sha256_file(path) != ADE20K_SHA256:
         raise InputError(f"{path} is not the expected ADE20K model (sha256 mismatch); see shared/models/SOURCE.md")
     m = read_tflite(path)
     convs = [op for op in m.ops if op.kind in ("CONV_2D", "DEPTHWISE_CONV_2D")]
@@ -259,6 +251,29 @@ def state_dict_from_tflite(path: str | Path, *, check_sha256: bool = True) -> tu
     return sd, facts
 
 
+def build_ade20k(tflite_path: str | Path):
+    """The 32-class ADE20K network (stillwave.segment.net.DeepLabV3MobileNetV2) with weights
+    dequantised from the TFLite model."""
+    import torch
+
+    from stillwave.segment.net import DeepLabV3MobileNetV2
+
+    sd, _ = state_dict_from_tflite(tflite_path)
+    net = DeepLabV3MobileNetV2()
+    net.load_state_dict({k: torch.from_numpy(v) for k, v in sd.items()})
+    return net.eval()
+
+
+def build_water_from_tflite(tflite_path: str | Path):
+    """The water head (stillwave.segment.net.WaterNet) initialised from the ADE20K model: the
+    start of fine-tuning, and the teacher of the pseudo-labels."""
+    from stillwave.segment.net import WaterNet
+
+    net = WaterNet()
+    net.deeplab.load_state_dict(build_ade20k(tflite_path).state_dict())
+    return net.eval()
+
+
 def simulate_activation_quantization(net, facts: dict):
     """Make a DeepLabV3MobileNetV2 round every activation to the TFLite graph's uint8 grid
     (scale, zero point of each layer output, residual sum, pooled and resized tensor), with
@@ -293,7 +308,7 @@ def simulate_activation_quantization(net, facts: dict):
     orig_dec = net.decoder.forward
 
     def dec_forward(x, low, _orig=orig_dec):
-        from .net import tf_resize_bilinear
+        from stillwave.segment.net import tf_resize_bilinear
 
         up = proj_q(tf_resize_bilinear(x, low.shape[-2:]))
         y = torch.cat([up, net.decoder.feature_proj(low)], dim=1)

@@ -1,0 +1,1 @@
+"""Reflection network: the synthetic dataset and the training script."""

@@ -1,0 +1,1 @@
+"""Water segmentation: the TFLite importer (start of fine-tuning), training data, training."""
