@@ -201,7 +201,7 @@ def test_skipping_unreachable_walls_changes_no_pixel(make_synthetic_scene):
     (an infinite reach) every frame is the same, bit for bit. Rough water seen from low cameras
     over a near shore: about 15% of the rays skip here (counted when the test was written)."""
     from stillwave.render.frames import _backdrop, _prepare, _window
-    from stillwave.render.kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, shade_frames
+    from stillwave.render.kernel import FRESNEL_MODES, N_COMPONENTS, SceneArrays, ShadeOptions, row_stride, shade_frames
 
     photo, mask, refl = make_synthetic_scene(96, 64, shore=0.7)
     s = SceneImages.from_arrays(photo, mask, refl)
@@ -213,15 +213,16 @@ def test_skipping_unreachable_walls_changes_no_pixel(make_synthetic_scene):
     ]
     st = RenderSettings(grid=64)
     win = (0.0, 0.6, 1.0, 1.0)
-    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(ps, 0.7, s, st)
+    batch, surfaces = _prepare(ps, 0.7, s, st)
+    reach = batch.reaches
     assert reach.max() < 100.0  # every camera's walls are near: the bound can bite
+    scene_arrays = SceneArrays(_window(win), s.march, s.reflection, _backdrop(s, win, 48, 48))
+    opts = ShadeOptions(st.march_steps, FRESNEL_MODES[st.fresnel], 0.0, 0, row_stride(48))
     outs = []
     for rc in (reach, np.full_like(reach, np.inf)):
         out = np.empty((n, 48, 48, 3), np.uint8)
         shade_frames(
-            cams, rc, pyr, offsets, nlev, st.grid, patches, lams, shc, ocs, _window(win),
-            s.march, s.reflection, _backdrop(s, win, 48, 48), st.march_steps,
-            FRESNEL_MODES[st.fresnel], 0.0, 0, row_stride(48), out, np.empty((1, 1, 1, N_COMPONENTS), np.float32),
+            batch._replace(reaches=rc), surfaces, scene_arrays, opts, out, np.empty((1, 1, 1, N_COMPONENTS), np.float32),
         )
         outs.append(out)
     np.testing.assert_array_equal(outs[0], outs[1])

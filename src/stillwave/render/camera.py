@@ -13,7 +13,11 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from ..masks import WATER_THRESHOLD
 from ..params import Params
+from .layout import (
+    CAM_ASPECT, CAM_FX, CAM_HEIGHT, CAM_RX, CAM_SCALE_U, CAM_SCALE_V, CAM_SIZE, CAM_TAN_HALF, CAM_UX,
+)
 
 
 @dataclass(frozen=True)
@@ -47,10 +51,20 @@ class Camera:
         return math.tan(math.radians(self.fov_deg) / 2.0)
 
     def packed(self) -> np.ndarray:
-        """(14,) float64 for the kernels: height, tan_half, aspect, f(3), u(3), right(3), and the
-        projection's scales 0.5 / (tan_half * aspect), 0.5 / tan_half (so it multiplies)."""
+        """(CAM_SIZE,) float64 for the kernels (layout.CAM_*): height, tan_half, aspect, f(3),
+        u(3), right(3), and the projection's scales 0.5 / (tan_half * aspect), 0.5 / tan_half
+        (so it multiplies)."""
         th = self.tan_half
-        return np.concatenate([[self.height, th, self.aspect], self.forward, self.up, self.right, [0.5 / (th * self.aspect), 0.5 / th]])
+        out = np.empty(CAM_SIZE, dtype=np.float64)
+        out[CAM_HEIGHT] = self.height
+        out[CAM_TAN_HALF] = th
+        out[CAM_ASPECT] = self.aspect
+        out[CAM_FX : CAM_FX + 3] = self.forward
+        out[CAM_UX : CAM_UX + 3] = self.up
+        out[CAM_RX : CAM_RX + 3] = self.right
+        out[CAM_SCALE_U] = 0.5 / (th * self.aspect)
+        out[CAM_SCALE_V] = 0.5 / th
+        return out
 
     def rays(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Unit ray directions (..., 3) through normalised image coordinates u (right), v (down)."""
@@ -110,7 +124,7 @@ def _boundary_map(mask, thresh, out):
     return out
 
 
-def boundary_map(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
+def boundary_map(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.ndarray:
     """(H, W) float32: for each non-water pixel, the NDC y of the water boundary below it in its
     column (the footing of the vertical wall proxy it belongs to); NO_BOUNDARY where there is no
     water below it, and for water pixels. Camera-independent: the footing's world position is
@@ -122,7 +136,7 @@ def boundary_map(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
     return _boundary_map(mask, threshold, out)
 
 
-def water_distance(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
+def water_distance(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.ndarray:
     """(H, W) float32 Euclidean distance (pixels) from each water pixel to the nearest non-water
     pixel; 0 on non-water. A frame with no non-water pixel gets a distance beyond its diagonal."""
     import cv2
@@ -137,7 +151,7 @@ def water_distance(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
 MARCH_OFFSET = 16.0
 
 
-def march_map(mask: np.ndarray, threshold: int = 128) -> np.ndarray:
+def march_map(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.ndarray:
     """(H, W) float32: what the reflection march reads, one load per step.
 
     Water pixels (mask >= threshold): their water_distance (> 0, for skipping open water);

@@ -17,10 +17,16 @@ from typing import Sequence
 
 import numpy as np
 
+from ..masks import WATER_THRESHOLD
 from ..params import Params
 from .camera import Camera, march_map, wall_footings
-from .kernel import FRESNEL_MODES, N_COMPONENTS, row_stride, sample_backdrop, shade_components, shade_frames, wall_reach
-from .ocean import SurfacePyramid, _fields_and_mips_batch, ocean_fields, packed_spectra_batch, pyramid_layout
+from .kernel import (
+    FRESNEL_MODES, FrameBatch, SceneArrays, ShadeOptions, Surfaces, row_stride, sample_backdrop, shade_components,
+    shade_frames, wall_reach,
+)
+from .layout import COMP_ALPHA, COMP_FRESNEL, N_COMPONENTS, PHOTO, SH, TEX, pyramid_layout
+from .ocean import SurfacePyramid, fields_and_mips_batch, ocean_fields, packed_spectra_batch
+from .shading import REFLECT_SH_WEIGHT, REFLECT_TEXTURE_WEIGHT
 from .spectrum import SPECTRA
 
 __all__ = [
@@ -158,7 +164,7 @@ class Components:
         """(h, w, 3) float32 image in [0, 1] for these components and the colours of ``params``."""
         sh = params.sh.astype(np.float32)
         oc = params.water_color.astype(np.float32)
-        refl = 0.8 * self.tex + 0.2 * (self.sh_basis @ sh)
+        refl = REFLECT_TEXTURE_WEIGHT * self.tex + REFLECT_SH_WEIGHT * (self.sh_basis @ sh)
         f = self.fresnel[..., None]
         col = np.clip(refl * (f + (1.0 - f) * oc), 0.0, 1.0)
         a = self.alpha[..., None]
@@ -203,14 +209,14 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
     keys = np.array([index[s] for s in states], dtype=np.int64)
     lams = np.array([p.choppiness for p in params_list], dtype=np.float64)
     pyr = scratch("pyramid", (b, total), np.float32)
-    _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, pyr)
+    fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, pyr)
     cams = np.stack([Camera.from_params(p, images.aspect).packed() for p in params_list])
     reach = np.empty(b, dtype=np.float64)
     wall_reach(cams, images.footings, images.march.shape[1], reach)
     patches = np.array([p.patch_size for p in params_list], dtype=np.float64)
     shc = np.stack([p.sh for p in params_list])
     ocs = np.stack([p.water_color for p in params_list])
-    return cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs
+    return FrameBatch(cams, reach, shc, ocs), Surfaces(pyr, offsets, nlev, grid, patches, lams)
 
 
 def _backdrop(images: SceneImages, window: Sequence[float], w: int, h: int) -> np.ndarray:
@@ -247,18 +253,15 @@ def _shade(images, params_list, t, window, settings, frames, comps) -> None:
     """One shade_frames call over all sets: the (B, h, w, 3) uint8 frames, or (frames None) the
     (B, h, w, N_COMPONENTS) float32 components."""
     h, w = (frames if frames is not None else comps).shape[1:3]
-    cams, reach, pyr, offsets, nlev, patches, lams, shc, ocs = _prepare(params_list, t, images, settings)
+    batch, surfaces = _prepare(params_list, t, images, settings)
     mode = 0 if frames is not None else 1
     if frames is None:
         frames = np.empty((1, 1, 1, 3), dtype=np.uint8)
     if comps is None:
         comps = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
-    shade_frames(
-        cams, reach, pyr, offsets, nlev, settings.grid, patches, lams, shc, ocs, _window(window),
-        images.march, images.reflection, _backdrop(images, window, w, h),
-        settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), mode, row_stride(h),
-        frames, comps,
-    )
+    scene = SceneArrays(_window(window), images.march, images.reflection, _backdrop(images, window, w, h))
+    opts = ShadeOptions(settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), mode, row_stride(h))
+    shade_frames(batch, surfaces, scene, opts, frames, comps)
 
 
 def render_batch(
@@ -318,7 +321,7 @@ def render_components_batch(
     batched spectrum/FFT for all, as render_batch). Memory: 48 bytes per pixel per set."""
     comps = components_array(images, params_list, t, size=size, window=window, settings=settings)
     return [
-        Components(tex=c[..., 0:3], sh_basis=c[..., 3:7], fresnel=c[..., 7], alpha=c[..., 8], photo=c[..., 9:12])
+        Components(tex=c[..., TEX], sh_basis=c[..., SH], fresnel=c[..., COMP_FRESNEL], alpha=c[..., COMP_ALPHA], photo=c[..., PHOTO])
         for c in comps
     ]
 
@@ -333,8 +336,8 @@ def components_array(
     settings: RenderSettings = RenderSettings(grid=256),
     out: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(B, h, w, 12) float32: render_components_batch's data in one array (T 0:3, Y 3:7, F 7,
-    alpha 8, photo 9:12), for color_stats_batch and shade_components. ``out``: an array of that
+    """(B, h, w, N_COMPONENTS) float32: render_components_batch's data in one array (channels:
+    layout.COMP_*; T, Y, F, alpha, photo), for color_stats_batch and shade_components. ``out``: an array of that
     shape to write into (a caller that renders many batches saves the page faults of a fresh one)."""
     if len(params_list) == 0:
         raise ValueError("render_components_batch needs at least one parameter set")
@@ -360,7 +363,7 @@ def shade_batch(comps: np.ndarray, params_list: Sequence[Params]) -> np.ndarray:
 
 
 def water_coverage(images: SceneImages, params: Params, window: Sequence[float] = FULL_WINDOW) -> float:
-    """Fraction of the window's water pixels (mask >= 128) that this camera shows as water.
+    """Fraction of the window's water pixels (mask >= WATER_THRESHOLD) that this camera shows as water.
 
     A pixel whose ray points above the horizon (or meets the water beyond MAX_DISTANCE) keeps the
     photo; a search must not mistake that for a good match, so it penalises coverage below 1."""
@@ -371,7 +374,7 @@ def water_coverage(images: SceneImages, params: Params, window: Sequence[float] 
     x0, y0, x1, y1 = _window(window)
     r0, r1 = int(np.floor(y0 * hgt)), max(int(np.ceil(y1 * hgt)), int(np.floor(y0 * hgt)) + 1)
     c0, c1 = int(np.floor(x0 * wid)), max(int(np.ceil(x1 * wid)), int(np.floor(x0 * wid)) + 1)
-    per_row = (images.mask[r0:r1, c0:c1] >= 128).sum(axis=1)
+    per_row = (images.mask[r0:r1, c0:c1] >= WATER_THRESHOLD).sum(axis=1)
     total = per_row.sum()
     if total == 0:
         return 1.0

@@ -12,23 +12,25 @@ of all frames) and single full-resolution video frames.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
 from .camera import MARCH_OFFSET
+from .layout import (
+    BACKDROP_ALPHA, CAM_ASPECT, CAM_FX, CAM_FY, CAM_FZ, CAM_HEIGHT, CAM_RX, CAM_RY, CAM_RZ, CAM_SCALE_U, CAM_SCALE_V, CAM_TAN_HALF,
+    CAM_UX, CAM_UY, CAM_UZ, COMP_ALPHA, COMP_FRESNEL, COMP_PHOTO, COMP_SH, COMP_TEX, FIELD_DX, FIELD_DZ, FIELD_ETA,
+    FIELD_SX, FIELD_SZ, N_COMPONENTS, N_FIELDS, N_SCRATCH, S_ALPHA, S_DX, S_DY, S_DZ, S_FRESNEL, S_INV_DY, S_LOD,
+    S_PX, S_PY, S_PZ, S_RX, S_RY, S_RZ, S_TU, S_TV, S_X, S_Z,
+)
+from .shading import SCHLICK_F0, SH_C0, SH_C1, REFLECT_TEXTURE_WEIGHT, WATER_IOR
 
-SH_C0 = 0.28209479177387814  # 1 / sqrt(4 pi)
-SH_C1 = 0.4886025119029199  # sqrt(3 / (4 pi))
-WATER_IOR = 1.333
-SCHLICK_F0 = 0.02
-REFLECT_TEXTURE_WEIGHT = 0.8  # R = 0.8 T + 0.2 SH(r)  (DESIGN.md)
 MAX_DISTANCE = 20000.0  # metres; farther water is left to the photo
 MIN_REFLECT_FRACTION = 0.25
 HORIZON_FADE = 2e-3  # rays within this |d.y| of the horizon fade the water layer out
 FAR_WALL = 1e5
 INTERSECT_STEPS = 2  # fixed-point steps inverting the horizontal displacement
-N_COMPONENTS = 12  # T(3), SH basis(4), F, alpha, photo(3)
 
 FRESNEL_MODES = {"dielectric": 0, "schlick": 1}
 
@@ -53,10 +55,10 @@ def _bilinear3(data, off, n, icell, x, z, c0, c1, c2):
     w10 = tx * (1.0 - tz)
     w01 = (1.0 - tx) * tz
     w11 = tx * tz
-    a = off + (iz0 * n + ix0) * 5
-    b = off + (iz0 * n + ix1) * 5
-    c = off + (iz1 * n + ix0) * 5
-    d = off + (iz1 * n + ix1) * 5
+    a = off + (iz0 * n + ix0) * N_FIELDS
+    b = off + (iz0 * n + ix1) * N_FIELDS
+    c = off + (iz1 * n + ix0) * N_FIELDS
+    d = off + (iz1 * n + ix1) * N_FIELDS
     f0 = w00 * data[a + c0] + w10 * data[b + c0] + w01 * data[c + c0] + w11 * data[d + c0]
     f1 = w00 * data[a + c1] + w10 * data[b + c1] + w01 * data[c + c1] + w11 * data[d + c1]
     f2 = w00 * data[a + c2] + w10 * data[b + c2] + w01 * data[c + c2] + w11 * data[d + c2]
@@ -68,14 +70,14 @@ def _sample_shading(data, offsets, nlev, grid, icells, x, z, lod):
     """Trilinear (mip) sample of (eta, sx, sz) at plane point (x, z), level of detail lod
     (icells[l]: texels per metre of level l)."""
     if lod <= 0.0:
-        return _bilinear3(data, offsets[0], grid, icells[0], x, z, 1, 3, 4)
+        return _bilinear3(data, offsets[0], grid, icells[0], x, z, FIELD_ETA, FIELD_SX, FIELD_SZ)
     top = nlev - 1
     if lod >= top:
-        return _bilinear3(data, offsets[top], 1, icells[top], x, z, 1, 3, 4)
+        return _bilinear3(data, offsets[top], 1, icells[top], x, z, FIELD_ETA, FIELD_SX, FIELD_SZ)
     l0 = int(lod)
     fr = lod - l0
-    a0, a1, a2 = _bilinear3(data, offsets[l0], grid >> l0, icells[l0], x, z, 1, 3, 4)
-    b0, b1, b2 = _bilinear3(data, offsets[l0 + 1], grid >> (l0 + 1), icells[l0 + 1], x, z, 1, 3, 4)
+    a0, a1, a2 = _bilinear3(data, offsets[l0], grid >> l0, icells[l0], x, z, FIELD_ETA, FIELD_SX, FIELD_SZ)
+    b0, b1, b2 = _bilinear3(data, offsets[l0 + 1], grid >> (l0 + 1), icells[l0 + 1], x, z, FIELD_ETA, FIELD_SX, FIELD_SZ)
     g = 1.0 - fr
     return g * a0 + fr * b0, g * a1 + fr * b1, g * a2 + fr * b2
 
@@ -83,18 +85,18 @@ def _sample_shading(data, offsets, nlev, grid, icells, x, z, lod):
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _project_dir(cam, x, y, z):
     """Vanishing point of a direction -> (u, v, in_front) in normalised image coordinates."""
-    cz = x * cam[3] + y * cam[4] + z * cam[5]
+    cz = x * cam[CAM_FX] + y * cam[CAM_FY] + z * cam[CAM_FZ]
     if cz <= 1e-9:
         return 0.0, 0.0, False
-    # cam[12], cam[13]: 0.5 / (tan_half * aspect), 0.5 / tan_half (one division per projection)
+    # CAM_SCALE_U, CAM_SCALE_V hold 0.5 / (tan_half * aspect), 0.5 / tan_half: one division
     ic = 1.0 / cz
-    return 0.5 + (x * cam[9] + y * cam[10] + z * cam[11]) * ic * cam[12], 0.5 - (x * cam[6] + y * cam[7] + z * cam[8]) * ic * cam[13], True
+    return 0.5 + (x * cam[CAM_RX] + y * cam[CAM_RY] + z * cam[CAM_RZ]) * ic * cam[CAM_SCALE_U], 0.5 - (x * cam[CAM_UX] + y * cam[CAM_UY] + z * cam[CAM_UZ]) * ic * cam[CAM_SCALE_V], True
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
 def _project(cam, x, y, z):
     """World point -> (u, v, in_front): the direction from the camera at (0, h, 0) to it."""
-    return _project_dir(cam, x, y - cam[0], z)
+    return _project_dir(cam, x, y - cam[CAM_HEIGHT], z)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -183,8 +185,8 @@ def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
     u0, v0, ok0 = _project(cam, px, py, pz)
     if not ok0:
         return 0.5, 0.5, False
-    h = cam[0]
-    rf = rx * cam[3] + ry * cam[4] + rz * cam[5]
+    h = cam[CAM_HEIGHT]
+    rf = rx * cam[CAM_FX] + ry * cam[CAM_FY] + rz * cam[CAM_FZ]
     lim = 1e30
     if rf > 1e-6:
         vu, vv, _ = _project_dir(cam, rx, ry, rz)
@@ -251,11 +253,11 @@ def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
             if yb > 2.0 or rh2 < 1e-12:
                 continue
             # step 2: the wall proxy stands on the water plane under the boundary below this pixel
-            a = (2.0 * u - 1.0) * cam[1] * cam[2]
-            b = yb * cam[1]
-            wx = cam[3] + a * cam[9] + b * cam[6]
-            wy = cam[4] + a * cam[10] + b * cam[7]
-            wz = cam[5] + a * cam[11] + b * cam[8]
+            a = (2.0 * u - 1.0) * cam[CAM_TAN_HALF] * cam[CAM_ASPECT]
+            b = yb * cam[CAM_TAN_HALF]
+            wx = cam[CAM_FX] + a * cam[CAM_RX] + b * cam[CAM_UX]
+            wy = cam[CAM_FY] + a * cam[CAM_RY] + b * cam[CAM_UY]
+            wz = cam[CAM_FZ] + a * cam[CAM_RZ] + b * cam[CAM_UZ]
             if wy < -1e-9:
                 tw = h / -wy
                 fx = tw * wx
@@ -293,7 +295,7 @@ def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
                 if okm:
                     return _clamp01(mu), _clamp01(mv), True
     # no wall: the closest texel to where the mirrored ray goes
-    mf = rx * cam[3] - ry * cam[4] + rz * cam[5]
+    mf = rx * cam[CAM_FX] - ry * cam[CAM_FY] + rz * cam[CAM_FZ]
     if mf > 1e-6:
         mu, mv, _ = _project_dir(cam, rx, -ry, rz)
         return _clamp01(mu), _clamp01(mv), False
@@ -312,16 +314,16 @@ def wall_reach(cams, footings, map_width, out):
     horizon; otherwise the wall may stand at FAR_WALL. Same arithmetic as reflect_lookup."""
     for i in range(cams.shape[0]):
         cam = cams[i]
-        h = cam[0]
+        h = cam[CAM_HEIGHT]
         best = 0.0
         for k in range(footings.shape[0]):
-            b = footings[k, 1] * cam[1]
+            b = footings[k, 1] * cam[CAM_TAN_HALF]
             for e in range(2):
                 u = (footings[k, 0] + e) / map_width
-                a = (2.0 * u - 1.0) * cam[1] * cam[2]
-                wx = cam[3] + a * cam[9] + b * cam[6]
-                wy = cam[4] + a * cam[10] + b * cam[7]
-                wz = cam[5] + a * cam[11] + b * cam[8]
+                a = (2.0 * u - 1.0) * cam[CAM_TAN_HALF] * cam[CAM_ASPECT]
+                wx = cam[CAM_FX] + a * cam[CAM_RX] + b * cam[CAM_UX]
+                wy = cam[CAM_FY] + a * cam[CAM_RY] + b * cam[CAM_UY]
+                wz = cam[CAM_FZ] + a * cam[CAM_RZ] + b * cam[CAM_UZ]
                 if wy < -1e-9:
                     tw = h / -wy
                     d = tw * math.sqrt(wx * wx + wz * wz)
@@ -349,7 +351,7 @@ def sample_backdrop(window, photo, mask, out):
             out[j, i, 0] = r
             out[j, i, 1] = g
             out[j, i, 2] = b
-            out[j, i, 3] = _gray_bilinear(mask, u, v)
+            out[j, i, BACKDROP_ALPHA] = _gray_bilinear(mask, u, v)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
@@ -377,36 +379,75 @@ def shade_components(comps, ocs, shs, out):
         b = it // hh
         j = it - b * hh
         for i in range(ww):
-            fr = comps[b, j, i, 7]
-            al = comps[b, j, i, 8]
+            fr = comps[b, j, i, COMP_FRESNEL]
+            al = comps[b, j, i, COMP_ALPHA]
             for c in range(3):
                 out[b, j, i, c] = _shade_channel(
-                    comps[b, j, i, c], comps[b, j, i, 3], comps[b, j, i, 4], comps[b, j, i, 5], comps[b, j, i, 6],
-                    shs[b, 0, c], shs[b, 1, c], shs[b, 2, c], shs[b, 3, c], fr, ocs[b, c], al, comps[b, j, i, 9 + c],
+                    comps[b, j, i, COMP_TEX + c], comps[b, j, i, COMP_SH], comps[b, j, i, COMP_SH + 1],
+                    comps[b, j, i, COMP_SH + 2], comps[b, j, i, COMP_SH + 3],
+                    shs[b, 0, c], shs[b, 1, c], shs[b, 2, c], shs[b, 3, c], fr, ocs[b, c], al, comps[b, j, i, COMP_PHOTO + c],
                 )
 
 
 #: Rows per parallel work item (scratch buffers are allocated once per item).
 ROWS_PER_ITEM = 4
-#: Scratch channels per pixel of a row (see _shade_row).
-_NS = 12
+
+# The arguments of shade_frames, bundled (numba takes named tuples as they are: unpacking one
+# costs nothing). Built by render.frames._prepare / _shade.
+
+
+class FrameBatch(NamedTuple):
+    """Per frame of the batch (B frames)."""
+
+    cams: np.ndarray  #: (B, CAM_SIZE) float64, Camera.packed
+    reaches: np.ndarray  #: (B,) float64, wall_reach
+    shc: np.ndarray  #: (B, 4, 3) float64 SH coefficients
+    ocs: np.ndarray  #: (B, 3) float64 water colours
+
+
+class Surfaces(NamedTuple):
+    """The frames' wave pyramids (layout.pyramid_layout)."""
+
+    pyr: np.ndarray  #: (B, total) float32
+    offsets: np.ndarray  #: (nlev,) int64
+    nlev: int
+    grid: int
+    patches: np.ndarray  #: (B,) float64 patch sides (m)
+    lams: np.ndarray  #: (B,) float64 choppiness
+
+
+class SceneArrays(NamedTuple):
+    """What every frame shares: the output window and the images."""
+
+    window: np.ndarray  #: (4,) float64: x0, y0, x1, y1
+    mmap: np.ndarray  #: (Hm, Wm) float32 march map (camera.march_map)
+    tex: np.ndarray  #: (Ht, Wt, 3) uint8 reflection texture
+    backdrop: np.ndarray  #: (H, W, 4) float32 from sample_backdrop: photo RGB and water opacity
+
+
+class ShadeOptions(NamedTuple):
+    steps: int  #: reflection march steps
+    fresnel_mode: int  #: FRESNEL_MODES
+    lod_bias: float
+    mode: int  #: 0: write out_img, 1: write comps
+    row_stride: int  #: coprime with H (see row_stride())
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
-def _shade_row(
-    fi, j, cams, reaches, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap, tex,
-    backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act, icells,
-):
+def _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, icells):
     """One output row, in phases over its pixels (paper §5; the steps are those of reflect_lookup).
 
     Every phase is a loop whose iterations do not depend on each other, so the CPU overlaps the
     long per-pixel dependency chains (divide -> floor -> gather -> ...) of neighbouring pixels
-    instead of waiting on each (measured: a pixel-at-a-time loop cost about 20% more)."""
+    instead of waiting on each (docs/RENDERER.md, performance). sc's columns: layout.S_*."""
+    pyr, offsets, nlev, grid, patches, lams = surfaces
+    window, mmap, tex, backdrop = scene
+    steps, fresnel_mode, lod_bias, mode, _ = opts
     hh = backdrop.shape[0]
     ww = backdrop.shape[1]
-    cam = cams[fi]
-    reach = reaches[fi]
-    h = cam[0]
+    cam = frames.cams[fi]
+    reach = frames.reaches[fi]
+    h = cam[CAM_HEIGHT]
     data = pyr[fi]
     patch = patches[fi]
     lam = lams[fi]
@@ -414,25 +455,25 @@ def _shade_row(
     # texels per metre of each level: the samplers multiply (no division per sample)
     for lv in range(nlev):
         icells[lv] = (grid >> lv) / patch
-    pix = 2.0 * cam[1] * (window[3] - window[1]) / hh
+    pix = 2.0 * cam[CAM_TAN_HALF] * (window[3] - window[1]) / hh
     v = window[1] + (j + 0.5) / hh * (window[3] - window[1])
     y = 1.0 - 2.0 * v
-    b = y * cam[1]
+    b = y * cam[CAM_TAN_HALF]
     # the row's rays share their vertical part
-    rdx = cam[3] + b * cam[6]
-    rdy = cam[4] + b * cam[7]
-    rdz = cam[5] + b * cam[8]
-    ka = cam[1] * cam[2]
+    rdx = cam[CAM_FX] + b * cam[CAM_UX]
+    rdy = cam[CAM_FY] + b * cam[CAM_UY]
+    rdz = cam[CAM_FZ] + b * cam[CAM_UZ]
+    ka = cam[CAM_TAN_HALF] * cam[CAM_ASPECT]
     du = (window[2] - window[0]) / ww
     # phase 1: rays, visibility, footprint; pixels that keep the photo are written now
     n = 0
     for i in range(ww):
         u = window[0] + (i + 0.5) * du
-        alpha = backdrop[j, i, 3]
+        alpha = backdrop[j, i, BACKDROP_ALPHA]
         a = (2.0 * u - 1.0) * ka
-        dx = rdx + a * cam[9]
-        dy = rdy + a * cam[10]
-        dz = rdz + a * cam[11]
+        dx = rdx + a * cam[CAM_RX]
+        dy = rdy + a * cam[CAM_RY]
+        dz = rdz + a * cam[CAM_RZ]
         inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
         dx *= inv
         dy *= inv
@@ -446,7 +487,7 @@ def _shade_row(
                 for c in range(N_COMPONENTS):
                     comps[fi, j, i, c] = 0.0
                 for c in range(3):
-                    comps[fi, j, i, 9 + c] = backdrop[j, i, c]
+                    comps[fi, j, i, COMP_PHOTO + c] = backdrop[j, i, c]
             continue
         fade = (-dy - 1e-4) / HORIZON_FADE
         if fade < 1.0:
@@ -454,37 +495,39 @@ def _shade_row(
         foot = t0 * pix / math.sqrt(-dy)
         lod = math.log2(foot / cell0) + lod_bias if foot > cell0 else lod_bias
         act[n] = i
-        sc[n, 0] = dx
-        sc[n, 1] = dy
-        sc[n, 2] = dz
-        sc[n, 3] = -1.0 / dy
-        sc[n, 4] = lod
-        sc[n, 5] = alpha
-        sc[n, 6] = t0 * dx  # current plane point (x, z) of the fixed-point iteration
-        sc[n, 7] = t0 * dz
+        sc[n, S_DX] = dx
+        sc[n, S_DY] = dy
+        sc[n, S_DZ] = dz
+        sc[n, S_INV_DY] = -1.0 / dy
+        sc[n, S_LOD] = lod
+        sc[n, S_ALPHA] = alpha
+        sc[n, S_X] = t0 * dx  # current plane point (x, z) of the fixed-point iteration
+        sc[n, S_Z] = t0 * dz
         n += 1
     # phase 2: intersect the displaced surface (invert the horizontal displacement)
     top = nlev - 1
     for _ in range(INTERSECT_STEPS):
         for q in range(n):
-            lev = int(sc[q, 4] + 0.5)
+            lev = int(sc[q, S_LOD] + 0.5)
             if lev > top:
                 lev = top
             if lev < 0:
                 lev = 0
-            s0, s1, s2 = _bilinear3(data, offsets[lev], grid >> lev, icells[lev], sc[q, 6], sc[q, 7], 0, 1, 2)
-            t = (h - s1) * sc[q, 3]
-            sc[q, 6] = t * sc[q, 0] - lam * s0
-            sc[q, 7] = t * sc[q, 2] - lam * s2
+            s0, s1, s2 = _bilinear3(
+                data, offsets[lev], grid >> lev, icells[lev], sc[q, S_X], sc[q, S_Z], FIELD_DX, FIELD_ETA, FIELD_DZ
+            )
+            t = (h - s1) * sc[q, S_INV_DY]
+            sc[q, S_X] = t * sc[q, S_DX] - lam * s0
+            sc[q, S_Z] = t * sc[q, S_DZ] - lam * s2
     # phase 3: the surface at the intersection, its normal, the reflected ray, Fresnel
     for q in range(n):
-        dx = sc[q, 0]
-        dy = sc[q, 1]
-        dz = sc[q, 2]
-        s1, s3, s4 = _sample_shading(data, offsets, nlev, grid, icells, sc[q, 6], sc[q, 7], sc[q, 4])
-        t = (h - s1) * sc[q, 3]
+        dx = sc[q, S_DX]
+        dy = sc[q, S_DY]
+        dz = sc[q, S_DZ]
+        s1, s3, s4 = _sample_shading(data, offsets, nlev, grid, icells, sc[q, S_X], sc[q, S_Z], sc[q, S_LOD])
+        t = (h - s1) * sc[q, S_INV_DY]
         if t <= 0.0:
-            t = h * sc[q, 3]
+            t = h * sc[q, S_INV_DY]
         inv = 1.0 / math.sqrt(s3 * s3 + 1.0 + s4 * s4)
         nx = -s3 * inv
         ny = inv
@@ -501,78 +544,62 @@ def _shade_row(
         if ry < ry_min:
             ry = ry_min
         rn = 1.0 / math.sqrt(rx * rx + ry * ry + rz * rz)
-        sc[q, 0] = t * dx  # the surface point P
-        sc[q, 1] = h + t * dy
-        sc[q, 2] = t * dz
-        sc[q, 3] = rx * rn
-        sc[q, 4] = ry * rn
-        sc[q, 6] = rz * rn
-        sc[q, 7] = fresnel(cosi, fresnel_mode)
+        sc[q, S_PX] = t * dx  # the surface point P
+        sc[q, S_PY] = h + t * dy
+        sc[q, S_PZ] = t * dz
+        sc[q, S_RX] = rx * rn
+        sc[q, S_RY] = ry * rn
+        sc[q, S_RZ] = rz * rn
+        sc[q, S_FRESNEL] = fresnel(cosi, fresnel_mode)
     # phase 4: the image-based reflection (paper §5): texture coordinates
     for q in range(n):
         tu, tv, _hit = reflect_lookup(
-            cam, mmap, reach, sc[q, 0], sc[q, 1], sc[q, 2], sc[q, 3], sc[q, 4], sc[q, 6], steps
+            cam, mmap, reach, sc[q, S_PX], sc[q, S_PY], sc[q, S_PZ], sc[q, S_RX], sc[q, S_RY], sc[q, S_RZ], steps
         )
-        sc[q, 8] = tu
-        sc[q, 9] = tv
+        sc[q, S_TU] = tu
+        sc[q, S_TV] = tv
     # phase 5: shade and composite
     for q in range(n):
         i = act[q]
-        tcol = _rgb_bilinear(tex, sc[q, 8], sc[q, 9])
-        b1 = SH_C1 * sc[q, 6]
-        b2 = SH_C1 * sc[q, 3]
-        b3 = SH_C1 * sc[q, 4]
-        fr = sc[q, 7]
-        alpha = sc[q, 5]
+        tcol = _rgb_bilinear(tex, sc[q, S_TU], sc[q, S_TV])
+        # the real SH basis at r: Y00, Y1 along z, x, y
+        b1 = SH_C1 * sc[q, S_RZ]
+        b2 = SH_C1 * sc[q, S_RX]
+        b3 = SH_C1 * sc[q, S_RY]
+        fr = sc[q, S_FRESNEL]
+        alpha = sc[q, S_ALPHA]
         if mode == 0:
             for c in range(3):
                 out_img[fi, j, i, c] = _shade_channel(
-                    tcol[c], SH_C0, b1, b2, b3, shc[fi, 0, c], shc[fi, 1, c], shc[fi, 2, c], shc[fi, 3, c],
-                    fr, ocs[fi, c], alpha, backdrop[j, i, c],
+                    tcol[c], SH_C0, b1, b2, b3, frames.shc[fi, 0, c], frames.shc[fi, 1, c], frames.shc[fi, 2, c],
+                    frames.shc[fi, 3, c], fr, frames.ocs[fi, c], alpha, backdrop[j, i, c],
                 )
         else:
             for c in range(3):
-                comps[fi, j, i, c] = tcol[c]
-                comps[fi, j, i, 9 + c] = backdrop[j, i, c]
-            comps[fi, j, i, 3] = SH_C0
-            comps[fi, j, i, 4] = b1
-            comps[fi, j, i, 5] = b2
-            comps[fi, j, i, 6] = b3
-            comps[fi, j, i, 7] = fr
-            comps[fi, j, i, 8] = alpha
+                comps[fi, j, i, COMP_TEX + c] = tcol[c]
+                comps[fi, j, i, COMP_PHOTO + c] = backdrop[j, i, c]
+            comps[fi, j, i, COMP_SH] = SH_C0
+            comps[fi, j, i, COMP_SH + 1] = b1
+            comps[fi, j, i, COMP_SH + 2] = b2
+            comps[fi, j, i, COMP_SH + 3] = b3
+            comps[fi, j, i, COMP_FRESNEL] = fr
+            comps[fi, j, i, COMP_ALPHA] = alpha
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
-def shade_frames(
-    cams,  # (B, 14) float64 (Camera.packed)
-    reaches,  # (B,) float64 (wall_reach)
-    pyr,  # (B, total) float32
-    offsets,  # (nlev,) int64
-    nlev,
-    grid,
-    patches,  # (B,) float64
-    lams,  # (B,) float64
-    shc,  # (B, 4, 3) float64
-    ocs,  # (B, 3) float64
-    window,  # (4,) float64: x0, y0, x1, y1
-    mmap,  # (Hm, Wm) float32 march map (camera.march_map)
-    tex,  # (Ht, Wt, 3) uint8
-    backdrop,  # (H, W, 4) float32 from sample_backdrop: photo RGB and water opacity per output pixel
-    steps,
-    fresnel_mode,
-    lod_bias,
-    mode,  # 0: write out_img, 1: write comps
-    row_stride,  # coprime with H (see row_stride())
-    out_img,  # (B, H, W, 3) uint8
-    comps,  # (B, H, W, N_COMPONENTS) float32
-):
-    nb_frames = cams.shape[0]
-    hh = backdrop.shape[0]
-    ww = backdrop.shape[1]
+def shade_frames(frames, surfaces, scene, opts, out_img, comps):
+    """Shade B frames: out_img (B, H, W, 3) uint8 (opts.mode 0) or comps (B, H, W, N_COMPONENTS)
+    float32 (mode 1); frames: FrameBatch, surfaces: Surfaces, scene: SceneArrays (H, W: the
+    backdrop's), opts: ShadeOptions."""
+    nb_frames = frames.cams.shape[0]
+    hh = scene.backdrop.shape[0]
+    ww = scene.backdrop.shape[1]
+    nlev = surfaces.nlev
+    stride = opts.row_stride
     n_rows = nb_frames * hh
     n_items = (n_rows + ROWS_PER_ITEM - 1) // ROWS_PER_ITEM
     for it in nb.prange(n_items):
-        sc = np.empty((ww, _NS))
+        sc = np.empty((ww, N_SCRATCH))
         act = np.empty(ww, dtype=np.int64)
         icells = np.empty(nlev)
         for k in range(it * ROWS_PER_ITEM, min(n_rows, (it + 1) * ROWS_PER_ITEM)):
@@ -582,11 +609,8 @@ def shade_frames(
             # frame a stride coprime with its height spreads every range over the whole image, so
             # the threads of a single video frame share its sky and its water
             fi = k // hh
-            j = ((k - fi * hh) * row_stride) % hh
-            _shade_row(
-                fi, j, cams, reaches, pyr, offsets, nlev, grid, patches, lams, shc, ocs, window, mmap,
-                tex, backdrop, steps, fresnel_mode, lod_bias, mode, out_img, comps, sc, act, icells,
-            )
+            j = ((k - fi * hh) * stride) % hh
+            _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, icells)
 
 
 def row_stride(n_rows: int) -> int:

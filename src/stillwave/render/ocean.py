@@ -20,11 +20,13 @@ import numba as nb
 import numpy as np
 import scipy.fft
 
+from .layout import FIELD_DX, FIELD_DZ, FIELD_ETA, FIELD_SX, FIELD_SZ, N_FIELDS, pyramid_layout
 from .spectrum import SPECTRA, quantised_omega, radial_factors, wind_terms
 
-N_FIELDS = 5  # Dx, eta, Dz, sx, sz
 #: The steepest effective slope kept; folded (overturned) facets are clamped to it.
 MAX_SLOPE = 4.0
+#: The smallest normal y of the displaced surface kept (folded or nearly vertical facets).
+MIN_NORMAL_Y = 0.25
 
 
 @lru_cache(maxsize=8)
@@ -201,18 +203,18 @@ def _fields_row(sp, lam, grid, iz, out):
         nx = ez * txz - tzz * ex
         ny = tzz * txx - txz * txz
         nzv = txz * ex - ez * txx
-        if ny < 0.25:  # folded or nearly vertical facet
-            ny = 0.25
+        if ny < MIN_NORMAL_Y:  # folded or nearly vertical facet
+            ny = MIN_NORMAL_Y
         sx = -nx / ny
         sz = -nzv / ny
         sx = min(max(sx, -MAX_SLOPE), MAX_SLOPE)
         sz = min(max(sz, -MAX_SLOPE), MAX_SLOPE)
-        o = (iz * grid + ix) * 5
-        out[o + 0] = dx
-        out[o + 1] = eta
-        out[o + 2] = dz
-        out[o + 3] = sx
-        out[o + 4] = sz
+        o = (iz * grid + ix) * N_FIELDS
+        out[o + FIELD_DX] = dx
+        out[o + FIELD_ETA] = eta
+        out[o + FIELD_DZ] = dz
+        out[o + FIELD_SX] = sx
+        out[o + FIELD_SZ] = sz
 
 
 @nb.njit(cache=True)
@@ -223,20 +225,22 @@ def _mips(grid, nlev, offsets, out):
         dst = offsets[lev]
         m = n // 2
         for iz in range(m):
-            r0 = src + (2 * iz) * n * 5
-            r1 = r0 + n * 5
-            o = dst + iz * m * 5
+            r0 = src + (2 * iz) * n * N_FIELDS
+            r1 = r0 + n * N_FIELDS
+            o = dst + iz * m * N_FIELDS
             for ix in range(m):
-                for f in range(5):
-                    out[o + ix * 5 + f] = 0.25 * (
-                        out[r0 + 10 * ix + f] + out[r0 + 10 * ix + 5 + f] + out[r1 + 10 * ix + f] + out[r1 + 10 * ix + 5 + f]
+                a = 2 * ix * N_FIELDS  # texels 2 ix and 2 ix + 1 of the finer level's rows
+                for f in range(N_FIELDS):
+                    out[o + ix * N_FIELDS + f] = 0.25 * (
+                        out[r0 + a + f] + out[r0 + a + N_FIELDS + f] + out[r1 + a + f] + out[r1 + a + N_FIELDS + f]
                     )
         n = m
 
 
 @nb.njit(cache=True, parallel=True)
-def _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, out):
-    """out (B, total): pyramid of frame i from fields[keys[i]] with choppiness lams[i]."""
+def fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, out):
+    """out (B, total) float32 (layout.pyramid_layout): the pyramid of frame i from the packed
+    fields fields[keys[i]] (ocean_fields) with choppiness lams[i]."""
     b = out.shape[0]
     for r in nb.prange(b * grid):
         i = r // grid
@@ -246,25 +250,12 @@ def _fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, out):
         _mips(grid, nlev, offsets, out[i])
 
 
-def pyramid_layout(grid: int) -> tuple[int, np.ndarray, int]:
-    """(levels, offsets (levels,) int64, total floats) of the flat pyramid buffer."""
-    if grid < 2 or grid & (grid - 1):
-        raise ValueError(f"grid must be a power of two >= 2, got {grid}")
-    nlev = int(math.log2(grid)) + 1
-    offsets = np.zeros(nlev, dtype=np.int64)
-    total = 0
-    for lev in range(nlev):
-        offsets[lev] = total
-        total += (grid >> lev) ** 2 * N_FIELDS
-    return nlev, offsets, total
-
-
 @dataclass(frozen=True)
 class SurfacePyramid:
     """The ocean surface at one time, ready for per-pixel sampling.
 
     data:    (total,) float32 flat buffer; level l is a (grid>>l, grid>>l, 5) block at offsets[l]
-             holding (Dx, eta, Dz, sx, sz): displacement (m, without choppiness), height (m),
+             holding (Dx, eta, Dz, sx, sz) (layout.FIELD_*): displacement (m, without choppiness), height (m),
              effective slopes of the displaced surface (choppiness included).
     offsets: (levels,) int64.
     grid:    texels per side at level 0.
@@ -340,7 +331,7 @@ def build_surface(
 def surface_from_fields(fields: np.ndarray, grid: int, patch: float, choppiness: float) -> SurfacePyramid:
     nlev, offsets, total = pyramid_layout(grid)
     data = np.empty((1, total), dtype=np.float32)
-    _fields_and_mips_batch(fields[None], np.zeros(1, np.int64), np.array([float(choppiness)]), grid, nlev, offsets, data)
+    fields_and_mips_batch(fields[None], np.zeros(1, np.int64), np.array([float(choppiness)]), grid, nlev, offsets, data)
     return SurfacePyramid(data=data[0], offsets=offsets, levels=nlev, grid=grid, patch=float(patch), choppiness=float(choppiness))
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from ..masks import WATER_THRESHOLD
+
 
 @nb.njit(cache=True, parallel=True)
 def _mirror(photo, mask, out):
@@ -17,9 +19,9 @@ def _mirror(photo, mask, out):
     for x in nb.prange(w):
         # the boundary: walking up from the bottom, the top of the first water run
         y = h - 1
-        while y >= 0 and mask[y, x] < 128:
+        while y >= 0 and mask[y, x] < WATER_THRESHOLD:
             y -= 1
-        while y >= 0 and mask[y, x] >= 128:
+        while y >= 0 and mask[y, x] >= WATER_THRESHOLD:
             y -= 1
         b = y + 1  # first water row from the top of that run
         for yy in range(h):
