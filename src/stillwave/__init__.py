@@ -2,6 +2,48 @@
 
 An implementation of Sugimoto, He, Liao and Sander, "Water Simulation and Rendering from a
 Still Photograph", SIGGRAPH Asia 2022.
+
+    import stillwave
+    stillwave.animate("lake.jpg", "lake/")          # every stage; docs/API.md shows them one by one
+
+A lazy façade: names are imported on first use, so `import stillwave` imports neither torch nor
+numba.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "animate": ".pipeline",
+    "AnimateSettings": ".pipeline",
+    "AnimateOutput": ".pipeline",
+    "example_photo": ".pipeline",
+    "Scene": ".scene",
+    "create_scene": ".scene",
+    "StillwaveError": ".errors",
+    "InputError": ".errors",
+    "NoWaterError": ".errors",
+    "Interrupted": ".errors",
+    "Params": ".params",
+    "SegmentSettings": ".segment",
+    "ReflectSettings": ".reflect",
+    "FitSettings": ".fit",
+    "VideoSettings": ".render",
+    "StillSettings": ".render",
+    "ViewerSettings": ".viewer",
+}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__ + ["__version__"])

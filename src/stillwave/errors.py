@@ -21,3 +21,9 @@ class NoWaterError(StillwaveError):
     """The photo has (almost) no water."""
 
     exit_code = 3
+
+
+class Interrupted(StillwaveError):
+    """A stage was stopped (Ctrl-C, SIGTERM) after saving what it had; it can be resumed."""
+
+    exit_code = 130

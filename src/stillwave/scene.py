@@ -4,7 +4,14 @@
     DIR/photo.png|jpg   the input, EXIF orientation applied
     DIR/mask.png        8-bit soft water mask (255 = water), same size as the photo
     DIR/reflection.png  reflection texture, same size as the photo
-    ...
+    DIR/mask_sheet.jpg  photo | mask | overlay, a quick look at the segmentation
+    DIR/fit.jsonl, fit_state.json, fit.png, best.png   the parameter search's log, state and pictures
+    DIR/loop.mp4, viewer.html                          what `stillwave animate` renders
+
+Only this module writes scene.json: the stages call Scene's setters, which also own the folder's
+file names (the ``*_FILE`` constants), the ``meta`` keys and the parameter sets' keys. A
+time-lapse scene holds a list of parameter sets ("looks"); look ``i`` > 0 may have its own photo
+and reflection texture (files keys "photo.{i}", "reflection.{i}", see :meth:`Scene.look_photo`).
 
 Every write is atomic, so a stage interrupted half-way never leaves a file a later stage trusts.
 """
@@ -12,7 +19,6 @@ Every write is atomic, so a stage interrupted half-way never leaves a file a lat
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,24 +30,41 @@ from PIL import Image
 from . import __version__
 from .errors import InputError
 from .io import atomic_write_bytes, atomic_write_text, load_mask, load_photo, load_rgb, save_png
+from .masks import water_fraction
 from .params import Params, params_from_json, params_to_json
 
-__all__ = ["Scene", "SCHEMA", "SCHEMA_VERSION", "create_scene"]
+__all__ = [
+    "Scene", "SCHEMA", "SCHEMA_VERSION", "create_scene", "as_scene", "SCENE_FILE", "MASK_FILE", "REFLECTION_FILE",
+    "MASK_SHEET_FILE", "FIT_LOG_FILE", "FIT_STATE_FILE", "FIT_PLOT_FILE", "FIT_BEST_FILE", "VIDEO_FILE", "VIEWER_FILE",
+    "STAGE_FILES",
+]
 
 SCHEMA = "stillwave-scene"
 SCHEMA_VERSION = 1
+
+#: The folder's file names (scene.json's "files" map keys to them; these are what the stages write).
+SCENE_FILE = "scene.json"
+PHOTO_FILES = ("photo.jpg", "photo.png")
+MASK_FILE = "mask.png"
+REFLECTION_FILE = "reflection.png"
+MASK_SHEET_FILE = "mask_sheet.jpg"
+FIT_LOG_FILE = "fit.jsonl"
+FIT_STATE_FILE = "fit_state.json"
+FIT_PLOT_FILE = "fit.png"
+FIT_BEST_FILE = "best.png"
+VIDEO_FILE = "loop.mp4"
+VIEWER_FILE = "viewer.html"
+#: What the stages after `scene` write (`animate --force` clears them).
+STAGE_FILES = (MASK_FILE, REFLECTION_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_BEST_FILE, VIDEO_FILE, VIEWER_FILE,
+               FIT_STATE_FILE)
+#: The files `animate` lists in its summary, in order (the photo's name comes from the scene).
+SUMMARY_FILES = (MASK_FILE, REFLECTION_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_BEST_FILE, VIDEO_FILE, VIEWER_FILE)
 
 
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 @dataclass
@@ -55,7 +78,7 @@ class Scene:
     @classmethod
     def open(cls, root: str | Path) -> "Scene":
         root = Path(root)
-        f = root / "scene.json"
+        f = root / SCENE_FILE
         if not root.is_dir():
             raise InputError(f"scene folder not found: {root}")
         if not f.is_file():
@@ -72,12 +95,16 @@ class Scene:
 
     @staticmethod
     def is_scene(root: str | Path) -> bool:
-        return (Path(root) / "scene.json").is_file()
+        return (Path(root) / SCENE_FILE).is_file()
+
+    def file(self, name: str) -> Path:
+        """``root / name``: where one of the ``*_FILE`` names lives in this folder."""
+        return self.root / name
 
     # --- metadata -------------------------------------------------------------------------
     def save(self) -> None:
         self.meta["updated"] = _now()
-        atomic_write_text(self.root / "scene.json", json.dumps(self.meta, indent=2) + "\n")
+        atomic_write_text(self.root / SCENE_FILE, json.dumps(self.meta, indent=2) + "\n")
 
     @property
     def size(self) -> tuple[int, int]:
@@ -128,9 +155,9 @@ class Scene:
         w, h = self.size
         if mask.shape != (h, w) or mask.dtype != np.uint8:
             raise ValueError(f"mask must be ({h}, {w}) uint8, got {mask.shape} {mask.dtype}")
-        save_png(self.root / "mask.png", mask)
-        self.meta.setdefault("files", {})["mask"] = "mask.png"
-        self.meta["water_fraction"] = float((mask >= 128).mean())
+        save_png(self.root / MASK_FILE, mask)
+        self.meta.setdefault("files", {})["mask"] = MASK_FILE
+        self.meta["water_fraction"] = water_fraction(mask)
         if source:
             self.record("mask", source=source)
         self.save()
@@ -139,8 +166,8 @@ class Scene:
         w, h = self.size
         if tex.shape != (h, w, 3) or tex.dtype != np.uint8:
             raise ValueError(f"reflection must be ({h}, {w}, 3) uint8, got {tex.shape} {tex.dtype}")
-        save_png(self.root / "reflection.png", tex)
-        self.meta.setdefault("files", {})["reflection"] = "reflection.png"
+        save_png(self.root / REFLECTION_FILE, tex)
+        self.meta.setdefault("files", {})["reflection"] = REFLECTION_FILE
         if source:
             self.record("reflection", source=source)
         self.save()
@@ -150,13 +177,84 @@ class Scene:
         obj = self.meta.get("params")
         if not obj:
             return []
-        return params_from_json(obj, where=f"{self.root / 'scene.json'} params")
+        return params_from_json(obj, where=f"{self.root / SCENE_FILE} params")
 
     def set_params(self, ps: Params | Sequence[Params], *, source: str = "") -> None:
         self.meta["params"] = params_to_json(ps)
         if source:
             self.record("params", source=source)
         self.save()
+
+    # --- the fit's summary ----------------------------------------------------------------
+    @property
+    def water_fraction(self) -> float | None:
+        """Fraction of the photo that is water (set with the mask), or None before there is one."""
+        v = self.meta.get("water_fraction")
+        return None if v is None else float(v)
+
+    @property
+    def fit(self) -> dict[str, Any]:
+        """The last finished fit's summary (energy, optimizer, evals, ...); {} before there is one."""
+        return dict(self.meta.get("fit") or {})
+
+    def fit_done(self) -> bool:
+        """A finished fit: its summary and the parameters it wrote."""
+        return bool(self.meta.get("fit")) and bool(self.params())
+
+    def set_fit(self, summary: dict[str, Any], **provenance: Any) -> None:
+        """Record a finished fit: its summary, its files (log, plot, best render) and provenance."""
+        self.meta["fit"] = {**summary, "files": {"log": FIT_LOG_FILE, "plot": FIT_PLOT_FILE, "best": FIT_BEST_FILE}}
+        self.meta.setdefault("files", {}).update(
+            {"fit_log": FIT_LOG_FILE, "fit_plot": FIT_PLOT_FILE, "fit_best": FIT_BEST_FILE})
+        self.record("fit", **provenance)
+        self.save()
+
+    # --- time-lapse looks -----------------------------------------------------------------
+    @staticmethod
+    def look_key(kind: str, index: int) -> str:
+        """scene.json's files key of look ``index``'s photo or reflection ("photo", "photo.1", ...)."""
+        if kind not in ("photo", "reflection"):
+            raise ValueError(f"a look has a photo or a reflection, not {kind!r}")
+        return kind if index == 0 else f"{kind}.{index}"
+
+    def has_look(self, kind: str, index: int) -> bool:
+        """Whether look ``index`` has its own photo / reflection texture (look 0 is the scene's)."""
+        return bool(self.meta.get("files", {}).get(self.look_key(kind, index)))
+
+    def look_photo(self, index: int) -> np.ndarray:
+        """Look ``index``'s own photo, else the scene's."""
+        if index == 0 or not self.has_look("photo", index):
+            return self.photo()
+        return load_photo(self.path(self.look_key("photo", index)), what=f"photo {index}")
+
+    def look_reflection(self, index: int) -> np.ndarray:
+        """Look ``index``'s own reflection texture, else the scene's."""
+        if index == 0 or not self.has_look("reflection", index):
+            return self.reflection()
+        return load_rgb(self.path(self.look_key("reflection", index)), what=f"reflection texture {index}")
+
+    def set_look(self, index: int, *, photo: np.ndarray | None = None, reflection: np.ndarray | None = None,
+                 source: str = "") -> None:
+        """Give look ``index`` (>= 1) its own photo and/or reflection texture (photo-sized uint8 RGB)."""
+        if index < 1:
+            raise ValueError("look 0 is the scene's own photo and reflection; use set_reflection")
+        w, h = self.size
+        for kind, img in (("photo", photo), ("reflection", reflection)):
+            if img is None:
+                continue
+            if img.shape != (h, w, 3) or img.dtype != np.uint8:
+                raise ValueError(f"{kind} {index} must be ({h}, {w}, 3) uint8, got {img.shape} {img.dtype}")
+            name = f"{kind}_{index}.png"
+            save_png(self.root / name, img)
+            self.meta.setdefault("files", {})[self.look_key(kind, index)] = name
+        if source:
+            self.record(f"look.{index}", source=source)
+        self.save()
+
+
+def as_scene(scene: "Scene | str | Path") -> Scene:
+    """A Scene as it is, or the scene folder at a path opened."""
+    return scene if isinstance(scene, Scene) else Scene.open(scene)
 
 
 def create_scene(
@@ -170,6 +268,7 @@ def create_scene(
 ) -> Scene:
     """Create a scene folder from files. Everything is validated before anything is written."""
     from .params import load_params_file
+    from .provenance import sha256_file
 
     out = Path(out)
     photo_path = Path(photo_path)
@@ -196,12 +295,12 @@ def create_scene(
         orientation = im.getexif().get(0x0112, 1) if hasattr(im, "getexif") else 1
         mode = im.mode
     if fmt == "JPEG" and orientation in (1, None) and mode == "RGB":
-        photo_name = "photo.jpg"
+        photo_name = PHOTO_FILES[0]
         atomic_write_bytes(out / photo_name, photo_path.read_bytes())
     else:
-        photo_name = "photo.png"
+        photo_name = PHOTO_FILES[1]
         save_png(out / photo_name, photo, compress_level=1)
-    for stale in ("photo.jpg", "photo.png"):
+    for stale in PHOTO_FILES:
         if stale != photo_name and (out / stale).exists():
             (out / stale).unlink()
 
@@ -211,7 +310,7 @@ def create_scene(
             "schema": SCHEMA,
             "version": SCHEMA_VERSION,
             "created": _now(),
-            "photo": {"width": w, "height": h, "source": str(photo_path), "sha256": _sha256(out / photo_name)},
+            "photo": {"width": w, "height": h, "source": str(photo_path), "sha256": sha256_file(out / photo_name)},
             "files": {"photo": photo_name},
         },
     )

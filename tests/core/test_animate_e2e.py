@@ -11,7 +11,7 @@ import imageio_ffmpeg
 import pytest
 from PIL import Image
 
-from stillwave.commands.animate import example_photo
+from stillwave.pipeline import example_photo
 from stillwave.scene import Scene
 
 

@@ -6,37 +6,7 @@ import sys
 
 from ..errors import InputError
 from ..params import Params, load_params_file, parse_set_args
-from ..render import SceneImages
 from ..scene import Scene
-
-
-def scene_images(scene: Scene, *, max_size: tuple[int, int] | None = None, quiet: bool = False) -> SceneImages:
-    """The scene's photo, mask and reflection texture (a mirrored stand-in when none exists yet),
-    shrunk (area filter) to fit ``max_size`` before anything else is computed from them, so a
-    16000x9000 photo rendered at 1080p costs 1080p memory."""
-    import cv2
-
-    photo = scene.photo()
-    w, h = photo.shape[1], photo.shape[0]
-    scale = 1.0
-    if max_size is not None:
-        scale = min(1.0, max(max_size[0] / w, max_size[1] / h))
-    small = (max(2, int(round(w * scale))), max(2, int(round(h * scale))))
-
-    def shrink(a):
-        return a if scale >= 1.0 else cv2.resize(a, small, interpolation=cv2.INTER_AREA)
-
-    photo = shrink(photo)
-    mask = shrink(scene.mask())
-    if scene.has("reflection"):
-        refl = shrink(scene.reflection())
-    else:
-        from ..render.textures import mirror_texture
-
-        if not quiet:
-            print("note: no reflection texture yet (run `stillwave reflect`); using the photo mirrored at the shore", file=sys.stderr)
-        refl = mirror_texture(photo, mask)
-    return SceneImages.from_arrays(photo, mask, refl)
 
 
 def chosen_params(scene: Scene | None, params_file: str | None, sets: list[str] | None, index: int = 0, *, quiet: bool = False) -> Params:

@@ -3,27 +3,13 @@
 from __future__ import annotations
 
 import sys
-import time
-from dataclasses import replace
 from pathlib import Path
 
 from ..errors import InputError
 from ..params import PARAM_SPECS
-from ..render import RenderSettings, render_frame
-from ..render.video import (
-    STILL_FORMATS,
-    VIDEO_FORMATS,
-    default_size,
-    fit_window,
-    images_for_output,
-    iter_loop_frames,
-    loop_times,
-    parse_size,
-    write_still,
-    write_video,
-)
+from ..render.video import STILL_FORMATS, VIDEO_FORMATS, parse_size
 from ..scene import Scene
-from .common import add_param_options, chosen_params, scene_images
+from .common import add_param_options, chosen_params
 
 
 def add_render_settings(p) -> None:
@@ -33,16 +19,6 @@ def add_render_settings(p) -> None:
     g.add_argument("--seed", type=int, default=0, help="seed of the wave phases (default 0)")
     g.add_argument("--march-steps", type=int, default=32, help="screen-space steps of the reflection march (default 32)")
     g.add_argument("--fresnel", choices=("dielectric", "schlick"), default="dielectric", help="Fresnel term (default: exact, n = 1.333)")
-
-
-def settings_from_args(args, loop_seconds: float) -> RenderSettings:
-    try:
-        return RenderSettings(
-            grid=args.grid, spectrum=args.spectrum, seed=args.seed, loop_seconds=loop_seconds,
-            march_steps=args.march_steps, fresnel=args.fresnel,
-        )
-    except ValueError as e:
-        raise InputError(str(e)) from None
 
 
 def register(sub) -> None:
@@ -69,6 +45,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from ..render import StillSettings, VideoSettings, render_still, render_video
+
     out = Path(args.out)
     ext = out.suffix.lower()
     if ext not in VIDEO_FORMATS + STILL_FORMATS:
@@ -81,35 +59,17 @@ def run(args) -> int:
         raise InputError("--seconds and --fps must be positive")
     scene = Scene.open(args.scene)
     params = chosen_params(scene, args.params, args.set, args.index, quiet=args.quiet)
-    size = parse_size(args.size) if args.size else default_size(scene.size)
-    settings = settings_from_args(args, loop_seconds=args.seconds)
-    window = fit_window(scene.size, size)
-    need = (int(size[0] / (window[2] - window[0]) + 1), int(size[1] / (window[3] - window[1]) + 1))
-    images = scene_images(scene, max_size=need, quiet=args.quiet)
-    t0 = time.perf_counter()
+    common = dict(size=parse_size(args.size) if args.size else None, seconds=args.seconds, index=args.index,
+                  grid=args.grid, spectrum=args.spectrum, seed=args.seed, march_steps=args.march_steps,
+                  fresnel=args.fresnel)
+    say = None if args.quiet else (lambda m: print(m, file=sys.stderr))
     if ext in STILL_FORMATS:
-        window = fit_window(images.size, size)
-        imgs = images_for_output(images, size, window)
-        frame = render_frame(imgs, params, args.time, size=size, window=window, settings=settings)
-        write_still(out, frame)
+        r = render_still(scene, out, StillSettings(time=args.time, **common), params=params, notify=say)
         if not args.quiet:
-            print(f"wrote {out} ({size[0]}x{size[1]}, t = {args.time:g} s) in {time.perf_counter() - t0:.1f} s")
+            print(f"wrote {out} ({r.size[0]}x{r.size[1]}, t = {args.time:g} s) in {r.seconds:.1f} s")
         return 0
-    if ext in (".mp4", ".webm") and (size[0] % 2 or size[1] % 2):
-        size = (size[0] - size[0] % 2, size[1] - size[1] % 2)
-        print(f"note: {ext} needs even sides; rendering {size[0]}x{size[1]}", file=sys.stderr)
-    n = len(loop_times(args.seconds, args.fps))
-    frames = iter_loop_frames(images, params, seconds=args.seconds, fps=args.fps, size=size, settings=settings)
-    bar = None
+    r = render_video(scene, out, VideoSettings(fps=args.fps, **common), params=params, progress=not args.quiet,
+                     notify=lambda m: print(m, file=sys.stderr) if (say or "even sides" in m) else None)
     if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n, unit="frame", desc=f"render {out.name}", file=sys.stderr)
-    try:
-        write_video(out, frames, size=size, fps=args.fps, n_frames=n, progress=(lambda i: bar.update(1)) if bar else None)
-    finally:
-        if bar:
-            bar.close()
-    if not args.quiet:
-        print(f"wrote {out} ({size[0]}x{size[1]}, {n} frames, {args.seconds:g} s loop) in {time.perf_counter() - t0:.1f} s")
+        print(f"wrote {out} ({r.size[0]}x{r.size[1]}, {r.frames} frames, {args.seconds:g} s loop) in {r.seconds:.1f} s")
     return 0

@@ -1,8 +1,9 @@
 """Reflection texture generation (paper §3): a residual UNet trained on pairs rendered by our
 own renderer, Gaussian-weighted patch stitching and Telea inpainting.
 
-    from stillwave.reflect import load_net, predict_reflection
+    from stillwave.reflect import load_net, predict_reflection, reflect_scene
     tex = predict_reflection(photo, mask, load_net())   # (H, W, 3) uint8
+    reflect_scene(scene)                                # the stage: writes reflection.png
 
 Names are imported lazily so that the CLI can list this stage without importing torch.
 """
@@ -13,6 +14,9 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
+    "reflect_scene": ".stage",
+    "ReflectSettings": ".stage",
+    "ReflectOutput": ".stage",
     "load_net": ".build",
     "predict_reflection": ".infer",
     "InferSettings": ".infer",
@@ -27,3 +31,7 @@ def __getattr__(name: str) -> Any:
     if name in _EXPORTS:
         return getattr(importlib.import_module(_EXPORTS[name], __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

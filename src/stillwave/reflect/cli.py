@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
-
-from ..errors import InputError
 
 __all__ = ["register", "run"]
 
@@ -37,34 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import torch
+    from .stage import ReflectSettings, reflect_scene
 
-    from ..scene import Scene
-    from .build import load_net
-    from .infer import InferSettings, predict_reflection
-
-    if args.work_size < 0 or (0 < args.work_size < 224):
-        raise InputError(f"--work-size must be 0 or at least 224, got {args.work_size}")
-    if args.threads < 0:
-        raise InputError(f"--threads must be 0 or positive, got {args.threads}")
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    scene = Scene.open(args.scene)
-    photo = scene.photo()
-    mask = scene.mask()
-    net = load_net(args.weights, check_sha256=not args.no_check)
-    t0 = time.perf_counter()
-    tex = predict_reflection(photo, mask, net, InferSettings(work_size=args.work_size))
-    dt = time.perf_counter() - t0
-    scene.set_reflection(tex, source="network")
-    scene.record(
-        "reflection",
-        source="network",
-        weights=str(args.weights or "bundled"),
-        work_size=args.work_size,
-        seconds=round(dt, 2),
-    )
-    scene.save()
-    h, w = tex.shape[:2]
-    print(f"wrote {scene.root / 'reflection.png'} ({w}x{h}, {dt:.1f} s)")
+    out = reflect_scene(args.scene, ReflectSettings(work_size=args.work_size, weights=args.weights,
+                                                    check_sha256=not args.no_check, threads=args.threads))
+    w, h = out.size
+    print(f"wrote {out.reflection} ({w}x{h}, {out.seconds:.1f} s)")
     return 0

@@ -19,6 +19,7 @@ import torch
 
 from .. import tiling
 from ..errors import NoWaterError
+from ..masks import WATER_THRESHOLD
 from .net import ReflectionUNet, fuse_batchnorm
 
 __all__ = [
@@ -36,8 +37,6 @@ __all__ = [
 PATCH = 224
 #: Overlap between neighbouring patches in each dimension (paper §3).
 OVERLAP = 0.8
-#: Mask value (uint8) from which a pixel counts as water.
-WATER_THRESHOLD = 128
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,11 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
+    "render_video": ".output",
+    "render_still": ".output",
+    "VideoSettings": ".output",
+    "StillSettings": ".output",
+    "RenderOutput": ".output",
     "SceneImages": ".frames",
     "RenderSettings": ".frames",
     "Components": ".frames",

@@ -18,20 +18,16 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from ..errors import NoWaterError
+from ..masks import water_fraction
 from ..tiling import patch_origins
 
 __all__ = [
     "PatchSettings", "SegmentResult", "NetPredictor", "onnx_bytes", "onnxruntime_available", "segment_water", "water_probability",
-    "pyramid_sizes", "patch_origins", "guided_upscale", "sharpen", "MIN_WATER_FRACTION", "check_water",
+    "pyramid_sizes", "patch_origins", "guided_upscale", "sharpen",
 ]
 
 #: A predictor maps a batch of patches (B, P, P, 3) uint8 sRGB to (B, P, P) float32 in [0, 1].
 Predictor = Callable[[np.ndarray], np.ndarray]
-
-#: Below this fraction of water pixels (mask >= 128) a photo is reported as having no water.
-MIN_WATER_FRACTION = 0.005
-
 
 @dataclass(frozen=True)
 class PatchSettings:
@@ -77,7 +73,7 @@ class SegmentResult:
 
     @property
     def water_fraction(self) -> float:
-        return float((self.mask >= 128).mean())
+        return water_fraction(self.mask)
 
 
 def _check_photo(photo: np.ndarray) -> None:
@@ -387,17 +383,6 @@ class NetPredictor:
                                 flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_REPLICATE)
             out[i] = 1.0 / (1.0 + np.exp(-up))
         return out
-
-
-def check_water(result_mask: np.ndarray, *, min_fraction: float = MIN_WATER_FRACTION) -> float:
-    """Raise NoWaterError, with what was found and what to do, when the mask has no water."""
-    frac = float((result_mask >= 128).mean())
-    if frac < min_fraction:
-        n = int((result_mask >= 128).sum())
-        raise NoWaterError(
-            f"found almost no water: {frac * 100:.2f}% of the photo ({n} pixels; at least {min_fraction * 100:.1f}% is needed). "
-            "If the photo does show water, paint a mask (white = water, same size as the photo) and pass it with --mask FILE")
-    return frac
 
 
 def segment_water(photo: np.ndarray, *, net=None, settings: PatchSettings = PatchSettings(),

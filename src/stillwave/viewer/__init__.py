@@ -3,8 +3,33 @@
 Paper §5 (renderer), §6 "Applications" (objects on the water, time-lapse) and the supplemental
 "Rendering optimizations" (precomputed wall collisions). The page reproduces the offline
 renderer's conventions (docs/RENDERER.md) in GLSL; docs/VIEWER.md describes it.
+
+    from stillwave.viewer import build_viewer, ViewerSettings
+    build_viewer(scene, "viewer.html", ViewerSettings(grid=256))
+
+Names are imported lazily (a lazy façade, as stillwave.render).
 """
 
-from .build import build_viewer_html, build_viewer_from_scene, param_specs_js
+from __future__ import annotations
 
-__all__ = ["build_viewer_html", "build_viewer_from_scene", "param_specs_js"]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "build_viewer": ".build",
+    "ViewerSettings": ".build",
+    "build_viewer_html": ".build",
+    "build_viewer_from_scene": ".build",
+    "param_specs_js": ".build",
+}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import base64
 import io
 import json
-import re
 import sys
 from dataclasses import dataclass
 from importlib import resources
@@ -27,7 +26,8 @@ from ..errors import InputError
 from ..params import GEOMETRY_NAMES, PARAM_SPECS, Params, params_to_json
 from ..render import RenderSettings
 
-__all__ = ["ViewerSettings", "build_viewer_html", "build_viewer_from_scene", "param_specs_js", "viewer_data"]
+__all__ = ["ViewerSettings", "build_viewer", "build_viewer_html", "build_viewer_from_scene", "param_specs_js",
+           "viewer_data"]
 
 #: JS files in the order they are inlined, after the GLSL chunks: spectrum.js and gl.js define one
 #: global each (SWSpectrum, SWGL); the viewer's modules (js/*.js, docs/VIEWER.md "Code layout")
@@ -267,25 +267,21 @@ def _html_escape(s: str) -> str:
     return s.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
-_TL_KEY = re.compile(r"^(photo|reflection)\.(\d+)$")
-
-
 def build_viewer_from_scene(
-    scene_dir: str | Path,
+    scene_dir: "str | Path | Scene",
     settings: ViewerSettings | None = None,
     *,
     params: Sequence[Params] | None = None,
     quiet: bool = True,
 ) -> str:
-    """The page for a scene folder. Several parameter sets (time-lapse) may come with their own
-    photo and reflection textures, named in scene.json's files as "photo.1", "reflection.1", ...
-    (set 0 uses "photo" and "reflection"); a set without its own textures uses set 0's.
-    ``params`` replaces the scene's parameter sets. A scene without a reflection texture yet uses
-    the photo mirrored at the shore (stillwave.render.textures.mirror_texture), as `render` does."""
-    from ..io import load_photo, load_rgb
-    from ..scene import Scene
+    """The page for a scene folder. Several parameter sets (time-lapse looks) may come with their
+    own photo and reflection texture (:meth:`stillwave.scene.Scene.look_photo`); a look without
+    its own uses the scene's. ``params`` replaces the scene's parameter sets. A scene without a
+    reflection texture yet uses the photo mirrored at the shore
+    (stillwave.render.textures.mirror_texture), as `render` does."""
+    from ..scene import as_scene
 
-    scene = Scene.open(scene_dir)
+    scene = as_scene(scene_dir)
     photo = scene.photo()
     mask = scene.mask()
     if scene.has("reflection"):
@@ -299,13 +295,9 @@ def build_viewer_from_scene(
         refl = mirror_texture(photo, mask)
     params = list(params) if params is not None else scene.params()
     photos, refls = [photo], [refl]
-    files = scene.meta.get("files", {})
     for i in range(1, len(params)):
-        ph, rf = photo, refl
-        if files.get(f"photo.{i}"):
-            ph = load_photo(scene.root / files[f"photo.{i}"])
-        if files.get(f"reflection.{i}"):
-            rf = load_rgb(scene.root / files[f"reflection.{i}"], what=f"reflection texture {i}")
+        ph = scene.look_photo(i) if scene.has_look("photo", i) else photo
+        rf = scene.look_reflection(i) if scene.has_look("reflection", i) else refl
         for a, what in ((ph, "photo"), (rf, "reflection")):
             if a.shape != photo.shape:
                 raise InputError(f"scene {scene.root}: {what}.{i} is {a.shape[1]}x{a.shape[0]}, the photo {photo.shape[1]}x{photo.shape[0]}")
@@ -316,6 +308,22 @@ def build_viewer_from_scene(
     main_photo = scene.path("photo")
     if main_photo is not None and main_photo.suffix.lower() in (".jpg", ".jpeg"):
         uris = ["data:image/jpeg;base64," + base64.b64encode(main_photo.read_bytes()).decode("ascii")]
-        uris += [None if files.get(f"photo.{i}") else uris[0] for i in range(1, len(photos))]
+        uris += [None if scene.has_look("photo", i) else uris[0] for i in range(1, len(photos))]
     return build_viewer_html(photos, mask, refls, params, settings, title=f"stillwave: {Path(scene.root).resolve().name}",
                              photo_uris=uris)
+
+
+def build_viewer(scene: "str | Path | Scene", out: str | Path | None = None,
+                 settings: ViewerSettings = ViewerSettings(), *, params: Sequence[Params] | None = None,
+                 quiet: bool = True) -> Path:
+    """Write the scene's real-time viewer page to ``out`` (default: the scene's viewer.html),
+    atomically; -> the path written. ``params`` replaces the scene's parameter sets."""
+    from ..io import atomic_write_text
+    from ..scene import VIEWER_FILE, as_scene
+
+    scene = as_scene(scene)
+    settings.validate()
+    html = build_viewer_from_scene(scene, settings, params=params, quiet=quiet)
+    out = Path(out) if out is not None else scene.file(VIEWER_FILE)
+    atomic_write_text(out, html)
+    return out

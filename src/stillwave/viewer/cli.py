@@ -6,10 +6,9 @@ import argparse
 import http.server
 import sys
 import threading
-from pathlib import Path
 
 from ..errors import InputError
-from .build import ViewerSettings, build_viewer_from_scene
+from .build import ViewerSettings, build_viewer, build_viewer_from_scene
 
 #: --serve binds this address only: the page is never exposed beyond this machine.
 SERVE_HOST = "127.0.0.1"
@@ -61,16 +60,13 @@ def run(args: argparse.Namespace) -> int:
 
         base = load_params_file(args.params) if args.params else Scene.open(args.scene).params()
         params = [parse_set_args(args.set, p) for p in (base or [Params()])]
-    html = build_viewer_from_scene(args.scene, settings, params=params, quiet=False)
     if args.serve:
+        html = build_viewer_from_scene(args.scene, settings, params=params, quiet=False)
         if args.output:
             raise InputError("--serve and -o are exclusive: --serve writes nothing")
         return serve(html.encode("utf-8"), args.port)
-    from ..io import atomic_write_text
-
-    out = Path(args.output) if args.output else Path(args.scene) / "viewer.html"
-    atomic_write_text(out, html)
-    print(f"wrote {out} ({len(html) / 1e6:.1f} MB); open it in a browser with WebGL2")
+    out = build_viewer(args.scene, args.output, settings, params=params, quiet=False)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB); open it in a browser with WebGL2")
     return 0
 
 

@@ -1,0 +1,230 @@
+"""The fit stage as a Python call: the render parameters of a scene (paper §4).
+
+    from stillwave.fit import fit_scene, FitSettings
+    out = fit_scene("lake/", FitSettings(budget_seconds=30, seed=1))
+
+Writes the best parameters into the scene (every second while it searches, so an interrupted fit
+keeps its best), fit.jsonl (one JSON line per iteration), fit_state.json (what ``resume=True``
+continues from), fit.png and best.png, and the fit's summary in scene.json.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError, Interrupted
+from ..params import Params
+from ..scene import FIT_BEST_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_STATE_FILE, Scene, as_scene
+from .search import DEFAULT_OPTIMIZER
+
+__all__ = ["FitSettings", "FitOutput", "FitInterrupted", "fit_scene", "read_log", "scene_images"]
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """The search's settings (the defaults are `stillwave fit`'s)."""
+
+    optimizer: str = DEFAULT_OPTIMIZER
+    """search algorithm (stillwave.fit.optimizers.OPTIMIZERS; 'cuckoo' is the paper's)"""
+    budget_seconds: float = 60.0
+    """wall-clock budget, loading and final rescoring included"""
+    max_evals: int | None = None
+    """also stop after this many evaluations (with a fixed seed: a reproducible fit)"""
+    seed: int = 0
+    """seed of the search"""
+    resume: bool = False
+    """continue from the best of an earlier, interrupted fit (its fit_state.json)"""
+    energy: str = "cheap"
+    """energy variant of the search (stillwave.fit.energy.VARIANTS)"""
+    refine: str | None = "full-bf16"
+    """energy of the refinement that ends the search (None: no refinement)"""
+    refine_share: float = 0.3
+    """share of the search's time for the refinement"""
+    colors: str = "solve"
+    """'solve' the 15 colour numbers by least squares, or 'search' them like the paper"""
+    backbone: str = "auto"
+    """VGG16 weights for DISTS: 'auto', 'imagenet' or 'hed'"""
+    vgg16: str | None = None
+    """torchvision vgg16-397923af.pth to use (true DISTS)"""
+
+
+@dataclass(frozen=True)
+class FitOutput:
+    """What fit_scene found and wrote."""
+
+    params: Params
+    energy: float
+    dists: float
+    hist: float
+    metric: str
+    evals: int
+    seconds: float
+    optimizer: str
+    files: tuple[Path, ...]
+
+    def summary(self) -> dict[str, Any]:
+        """The one JSON line `stillwave fit` prints."""
+        return {"energy": self.energy, "dists": self.dists, "hist": self.hist, "metric": self.metric,
+                "evals": self.evals, "seconds": round(self.seconds, 2), "optimizer": self.optimizer}
+
+
+class FitInterrupted(Interrupted):
+    """The fit was stopped; its best so far is saved in the scene and fit_state.json."""
+
+    def __init__(self, root: Path, energy: float, variant: str):
+        self.root, self.energy, self.variant = root, energy, variant
+        super().__init__(f"interrupted; best so far (energy {energy:.4f}, {variant}) saved in {root}; "
+                         f"continue with `stillwave fit {root} --resume`")
+
+
+def scene_images(scene: Scene):
+    """The scene's photo, mask and reflection texture as the renderer's SceneImages."""
+    from ..render import SceneImages
+
+    return SceneImages.from_arrays(scene.photo(), scene.mask(), scene.reflection())
+
+
+class _Log:
+    """fit.jsonl: one JSON line per iteration, each written with one write() call."""
+
+    def __init__(self, path: Path, append: bool):
+        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | (os.O_APPEND if append else os.O_TRUNC), 0o644)
+
+    def write(self, obj: dict) -> None:
+        os.write(self.fd, (json.dumps(obj) + "\n").encode())
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+
+def read_log(path: Path) -> list[dict]:
+    """The records of a fit.jsonl (up to a line cut by a kill)."""
+    out = []
+    if path.is_file():
+        for line in path.read_text(encoding="utf-8").splitlines():
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError:
+                break  # a line cut by a kill: everything before it is good
+    return out
+
+
+def _sigterm(signum, frame):  # pragma: no cover - exercised by the kill test in a subprocess
+    raise KeyboardInterrupt
+
+
+def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), *, progress: bool = False) -> FitOutput:
+    """Search the scene's render parameters and write them (and the fit's files) into it.
+
+    ``progress``: a tqdm bar on stderr. Ctrl-C or SIGTERM (while this runs in the main thread)
+    stops the search: the best so far is saved and FitInterrupted raised (resume with
+    ``FitSettings(resume=True)``)."""
+    from ..io import atomic_write_text
+    from .dists import load_backbone
+    from .energy import Energy
+    from .report import save_best_png, save_fit_png
+    from .search import FitConfig, estimate_params
+
+    t_start = time.perf_counter()
+    scene = as_scene(scene)
+    images = scene_images(scene)
+    if settings.budget_seconds is not None and settings.budget_seconds <= 0:
+        raise InputError("--budget-seconds must be positive")
+    root = scene.root
+    state_path = scene.file(FIT_STATE_FILE)
+    start = (scene.params() or [Params()])[0]
+    evals0, secs0 = 0, 0.0
+    if settings.resume:
+        if not state_path.is_file():
+            raise InputError(f"nothing to resume in {root}: no {FIT_STATE_FILE} (run `stillwave fit {root}` first)")
+        try:
+            st = json.loads(state_path.read_text(encoding="utf-8"))
+            best = Params.from_dict(st["best"])
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+            raise InputError(f"{state_path} is damaged ({e}); run without --resume") from None
+        start, evals0, secs0 = best, int(st.get("evals", 0)), float(st.get("seconds", 0.0))
+    optimizer = settings.optimizer
+    config = FitConfig(optimizer=optimizer, budget_seconds=settings.budget_seconds, max_evals=settings.max_evals,
+                       seed=settings.seed + (evals0 if settings.resume else 0), variant=settings.energy,
+                       colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share)
+    backbone = load_backbone(settings.backbone, vgg16_path=settings.vgg16)
+    cheap = Energy(images, config.variant, backbone=backbone)
+    full = Energy(images, "full", backbone=backbone)
+    log = _Log(scene.file(FIT_LOG_FILE), append=settings.resume)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=settings.budget_seconds, unit="s", file=sys.stderr, dynamic_ncols=True,
+                   bar_format="{desc} {bar} {n:.0f}/{total:.0f} s{postfix}", desc=f"fit ({optimizer})")
+    best_now: dict = {"params": start, "energy": math.inf, "evals": evals0, "seconds": secs0, "variant": config.variant}
+    last_save = [0.0]
+
+    def save_state(final: bool = False) -> None:
+        atomic_write_text(state_path, json.dumps({
+            "best": best_now["params"].to_dict(), "energy": best_now["energy"], "variant": best_now["variant"],
+            "evals": best_now["evals"], "seconds": best_now["seconds"], "optimizer": optimizer,
+        }) + "\n")
+        scene.set_params(best_now["params"], source=f"fit:{optimizer}" + ("" if final else " (in progress)"))
+        last_save[0] = time.perf_counter()
+
+    def on_best(p: Params, e: float) -> None:
+        best_now.update(params=p, energy=e)
+        if time.perf_counter() - last_save[0] > 1.0:
+            save_state()
+
+    def on_iteration(lg) -> None:
+        variant = lg.extra.get("energy", config.variant)
+        if variant != best_now["variant"]:  # the refinement began: its energies are on another scale
+            best_now.update(variant=variant, energy=math.inf)
+        best_now.update(evals=lg.evals, seconds=lg.seconds)
+        log.write(lg.to_json())
+        if bar is not None:
+            bar.n = min(lg.seconds - secs0, bar.total or lg.seconds)
+            bar.set_postfix_str(f" best {lg.best:.4f} ({lg.evals} evals)", refresh=True)
+
+    import threading
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGTERM, _sigterm) if main_thread and hasattr(signal, "SIGTERM") else None
+    try:
+        res = estimate_params(images, config, start=start, backbone=backbone, on_iteration=on_iteration,
+                              on_best=on_best, evals_offset=evals0, seconds_offset=secs0, energies=(cheap, full),
+                              t_start=t_start)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+        log.close()
+        if bar is not None:
+            bar.close()
+    if res.interrupted:
+        if math.isfinite(best_now["energy"]):
+            save_state()
+        raise FitInterrupted(root, best_now["energy"], best_now["variant"])
+    best_now.update(params=res.params, energy=res.energy, evals=res.evals, seconds=res.seconds,
+                    variant=res.final_variant or config.variant)
+    save_state(final=True)
+    history = read_log(scene.file(FIT_LOG_FILE))
+    save_fit_png(scene.file(FIT_PLOT_FILE), history, title=f"{optimizer}, energy {config.variant}")
+    save_best_png(scene.file(FIT_BEST_FILE), full, res.params)
+    scene.set_fit({
+        "optimizer": optimizer,
+        "energy": res.energy, "dists": res.dists, "hist": res.hist, "energy_variant": res.final_variant,
+        "search_energy": res.search_energy, "search_variant": config.variant,
+        "refine_energy": res.refine_energy, "refine_variant": config.refine_variant if res.refine_evals else None,
+        "refine_evals": res.refine_evals,
+        "metric": res.metric, "backbone": backbone.name,
+        "evals": res.evals, "seconds": round(res.seconds, 2), "seed": settings.seed, "colors": settings.colors,
+        "terminated": res.terminated, "resumed": bool(settings.resume),
+    }, optimizer=optimizer, seed=settings.seed, budget_seconds=settings.budget_seconds, metric=res.metric)
+    files = tuple(scene.file(n) for n in (FIT_LOG_FILE, FIT_STATE_FILE, FIT_PLOT_FILE, FIT_BEST_FILE))
+    return FitOutput(params=res.params, energy=res.energy, dists=res.dists, hist=res.hist, metric=res.metric,
+                     evals=res.evals, seconds=res.seconds, optimizer=optimizer, files=files)

@@ -1,0 +1,238 @@
+"""`stillwave.animate`: photo -> scene -> segment -> reflect -> fit -> render (-> viewer), in one call.
+
+    import stillwave
+    out = stillwave.animate("lake.jpg", "lake/", stillwave.AnimateSettings(budget_seconds=30))
+
+Each stage is the same function a caller can run alone (stillwave.segment.segment_scene, ...);
+this runs them in order on one scene folder and times them. With ``resume`` every stage whose
+output is already complete is skipped (an interrupted fit continues from its saved best); with
+``force`` an existing folder's stage outputs are cleared first. Every stage writes atomically, so
+an interrupted run leaves only complete files behind. A run that is refused (a StillwaveError
+other than an interruption) removes the folder when it created it.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from .errors import InputError, Interrupted, StillwaveError
+from .masks import check_water
+from .scene import FIT_STATE_FILE, STAGE_FILES, SUMMARY_FILES, VIDEO_FILE, VIEWER_FILE, Scene, create_scene
+
+__all__ = ["AnimateSettings", "AnimateOutput", "animate", "example_photo", "EXAMPLE", "STAGES"]
+
+#: The bundled example photo (a calm lake at night, LGPL-3).
+EXAMPLE = "lake.jpg"
+#: The stages, in order, as the timings name them.
+STAGES = ("scene", "segment", "reflect", "fit", "render", "view")
+
+
+def example_photo() -> Path:
+    """The path of the bundled example photo."""
+    p = importlib.resources.files("stillwave") / "examples" / EXAMPLE
+    with importlib.resources.as_file(p) as f:
+        return Path(f)
+
+
+@dataclass(frozen=True)
+class AnimateSettings:
+    """The run's settings (the defaults are `stillwave animate`'s); each stage's other settings
+    are its own defaults."""
+
+    mask: str | Path | None = None
+    """the user's own water mask (white = water) instead of the network's"""
+    seed: int = 0
+    """seed of the search and the waves"""
+    budget_seconds: float = 60.0
+    """time for the parameter search"""
+    max_evals: int | None = None
+    """also stop the search after this many evaluations (reproducible runs)"""
+    size: tuple[int, int] | None = None
+    """video size (default: the photo's, longest side at most 1920)"""
+    seconds: float = 8.0
+    """loop length"""
+    fps: float = 30.0
+    """frames per second"""
+    sets: tuple[str, ...] = ()
+    """NAME=VALUE edits of the fitted parameters before rendering"""
+    viewer: bool = True
+    """also write viewer.html"""
+    resume: bool = False
+    """continue an earlier run in the folder, skipping completed stages"""
+    force: bool = False
+    """start over in an existing folder"""
+
+
+@dataclass(frozen=True)
+class AnimateOutput:
+    """What animate wrote, and how long each stage took."""
+
+    out: Path
+    scene: Scene
+    seconds: float
+    stages: dict[str, float] = field(default_factory=dict)
+    """seconds per stage that ran (or was kept)"""
+    files: tuple[str, ...] = ()
+    """the files in the folder, scene.json first"""
+
+    def summary(self) -> dict:
+        """The one JSON line `stillwave animate` prints."""
+        fit = self.scene.fit
+        return {"out": str(self.out), "seconds": round(self.seconds, 2),
+                "stages": {k: round(v, 2) for k, v in self.stages.items()},
+                "energy": fit.get("energy"), "water_fraction": self.scene.meta.get("water_fraction")}
+
+
+def _video_ok(path: Path, n_frames: int, size: tuple[int, int] | None) -> bool:
+    """A complete loop: it opens, has the expected number of frames and size."""
+    if not path.is_file() or path.stat().st_size == 0:
+        return False
+    try:
+        import imageio_ffmpeg
+
+        gen = imageio_ffmpeg.read_frames(str(path))
+        meta = gen.__next__()
+        n = sum(1 for _ in gen)
+        if size is not None and tuple(meta["size"]) != tuple(size):
+            return False
+        return n == n_frames
+    except Exception:
+        return False
+
+
+def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = AnimateSettings(), *,
+            progress: Callable[[str], None] | None = None) -> AnimateOutput:
+    """Run every stage on ``photo`` into the scene folder ``out``.
+
+    ``progress``: called with a line per stage (and the stages' own notes); progress bars (tqdm,
+    stderr) are shown when it is given. Raises InputError / NoWaterError (nothing left behind in a
+    folder this call created) or Interrupted (Ctrl-C: the finished stages are kept; rerun with
+    ``resume=True``)."""
+    from .params import parse_set_args
+    from .render.video import default_size, loop_times
+
+    s = settings
+    say = progress or (lambda _m: None)
+    photo, out = Path(photo), Path(out)
+    if s.force and s.resume:
+        raise InputError("--force and --resume are exclusive")
+    if s.mask and not Path(s.mask).is_file():
+        raise InputError(f"mask not found: {s.mask}")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (s.force or s.resume):
+        raise InputError(f"{out} is not empty; pass --resume to continue the run there or --force to start over")
+    if not (s.seconds > 0 and s.fps > 0 and s.budget_seconds > 0):
+        raise InputError("--seconds, --fps and --budget-seconds must be positive")
+    if s.size is not None:
+        from .render.video import parse_size
+
+        parse_size(f"{s.size[0]}x{s.size[1]}")  # the same bounds as --size
+    stages = [st for st in STAGES if st != "view" or s.viewer]
+    times: dict[str, float] = {}
+    created_here = not out.exists()
+
+    def banner(name: str, what: str) -> None:
+        say(f"[{stages.index(name) + 1}/{len(stages)}] {name}: {what}")
+
+    t_all = time.perf_counter()
+    try:
+        # 1. the scene folder
+        banner("scene", str(photo))
+        t = time.perf_counter()
+        if s.resume and Scene.is_scene(out):
+            scene = Scene.open(out)
+            say("  kept the existing scene")
+        else:
+            if s.force and out.is_dir():
+                for name in STAGE_FILES:
+                    (out / name).unlink(missing_ok=True)
+            scene = create_scene(photo, out, force=True)
+        times["scene"] = time.perf_counter() - t
+        size = tuple(s.size) if s.size else default_size(scene.size)
+        n_frames = len(loop_times(s.seconds, s.fps))
+
+        # 2. water mask
+        banner("segment", "finding the water" if not s.mask else f"your mask {s.mask}")
+        t = time.perf_counter()
+        if s.resume and scene.has("mask") and not s.mask:
+            say("  kept mask.png")
+        else:
+            from .segment import segment_scene
+
+            segment_scene(scene, mask=s.mask, progress=say)
+        times["segment"] = time.perf_counter() - t
+        scene = Scene.open(out)
+        check_water(scene.mask(), what="your mask" if s.mask else "the photo", hint="" if s.mask else None)
+
+        # 3. reflection texture
+        banner("reflect", "predicting the reflection texture")
+        t = time.perf_counter()
+        if s.resume and scene.has("reflection"):
+            say("  kept reflection.png")
+        else:
+            from .reflect import reflect_scene
+
+            r = reflect_scene(scene)
+            say(f"  wrote {r.reflection} ({r.size[0]}x{r.size[1]}, {r.seconds:.1f} s)")
+        times["reflect"] = time.perf_counter() - t
+        scene = Scene.open(out)
+
+        # 4. parameters
+        banner("fit", f"estimating the parameters ({s.budget_seconds:g} s)")
+        t = time.perf_counter()
+        if s.resume and scene.fit_done():
+            say("  kept the fitted parameters")
+        else:
+            from .fit import FitInterrupted, FitSettings, fit_scene
+
+            try:
+                fit_scene(scene, FitSettings(budget_seconds=s.budget_seconds, seed=s.seed, max_evals=s.max_evals or None,
+                                             resume=s.resume and scene.file(FIT_STATE_FILE).is_file()))
+            except FitInterrupted:
+                raise KeyboardInterrupt from None
+        times["fit"] = time.perf_counter() - t
+        scene = Scene.open(out)
+
+        # 5. the loop
+        from .render import VideoSettings, render_video
+        from .render.output import scene_params
+
+        video = scene.file(VIDEO_FILE)
+        banner("render", f"{size[0]}x{size[1]}, {n_frames} frames -> {video}")
+        t = time.perf_counter()
+        if s.resume and not s.sets and _video_ok(video, n_frames, size):
+            say("  kept loop.mp4")
+        else:
+            if not scene.params():
+                say("note: no fitted parameters in the scene (run `stillwave fit`); using the defaults")
+            params = parse_set_args(list(s.sets), scene_params(scene, 0))
+            render_video(scene, video, VideoSettings(size=size, seconds=s.seconds, fps=s.fps, seed=s.seed),
+                         params=params, progress=progress is not None, notify=say)
+        times["render"] = time.perf_counter() - t
+
+        # 6. the viewer
+        if s.viewer:
+            from .viewer import build_viewer
+
+            banner("view", f"writing {scene.file(VIEWER_FILE)}")
+            t = time.perf_counter()
+            build_viewer(scene, scene.file(VIEWER_FILE))
+            times["view"] = time.perf_counter() - t
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted; finished stages are kept in {out}; rerun with --resume to continue") from None
+    except Interrupted:
+        raise
+    except StillwaveError:
+        if created_here and out.is_dir():
+            shutil.rmtree(out, ignore_errors=True)  # a refused run leaves nothing behind
+        raise
+
+    scene = Scene.open(out)
+    files = tuple(f for f in ("scene.json", scene.meta["files"]["photo"], *SUMMARY_FILES) if (out / f).is_file())
+    return AnimateOutput(out=out, scene=scene, seconds=time.perf_counter() - t_all, stages=times, files=files)

@@ -1,0 +1,72 @@
+"""The reflect stage as a Python call: a scene's reflection texture (paper §3) -> reflection.png.
+
+    from stillwave.reflect import reflect_scene, ReflectSettings
+    out = reflect_scene("lake/", ReflectSettings(work_size=512))
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import InputError
+from ..scene import REFLECTION_FILE, Scene, as_scene
+from .infer import InferSettings
+
+__all__ = ["ReflectSettings", "ReflectOutput", "reflect_scene"]
+
+
+@dataclass(frozen=True)
+class ReflectSettings:
+    """How the texture is predicted (the defaults are `stillwave reflect`'s)."""
+
+    work_size: int = InferSettings.work_size
+    """longest side in pixels at which patches are predicted (0 = full resolution, much slower)"""
+    weights: str | Path | None = None
+    """other network weights (safetensors with a JSON beside it) instead of the shipped ones"""
+    check_sha256: bool = True
+    """refuse weights without a JSON whose sha256 matches"""
+    threads: int = 0
+    """torch threads (0 = torch's default)"""
+
+    def validate(self) -> None:
+        if self.work_size < 0 or (0 < self.work_size < 224):
+            raise InputError(f"--work-size must be 0 or at least 224, got {self.work_size}")
+        if self.threads < 0:
+            raise InputError(f"--threads must be 0 or positive, got {self.threads}")
+
+
+@dataclass(frozen=True)
+class ReflectOutput:
+    """What reflect_scene wrote."""
+
+    reflection: Path
+    size: tuple[int, int]
+    """(width, height)"""
+    seconds: float
+
+
+def reflect_scene(scene: Scene | str | Path, settings: ReflectSettings = ReflectSettings()) -> ReflectOutput:
+    """Predict the scene's reflection texture from its photo and water mask and write it."""
+    settings.validate()
+    import torch
+
+    from .build import load_net
+    from .infer import predict_reflection
+
+    if settings.threads:
+        torch.set_num_threads(settings.threads)
+    scene = as_scene(scene)
+    photo = scene.photo()
+    mask = scene.mask()
+    net = load_net(settings.weights, check_sha256=settings.check_sha256)
+    t0 = time.perf_counter()
+    tex = predict_reflection(photo, mask, net, InferSettings(work_size=settings.work_size))
+    dt = time.perf_counter() - t0
+    scene.set_reflection(tex, source="network")
+    scene.record("reflection", source="network", weights=str(settings.weights or "bundled"),
+                 work_size=settings.work_size, seconds=round(dt, 2))
+    scene.save()
+    h, w = tex.shape[:2]
+    return ReflectOutput(scene.file(REFLECTION_FILE), (w, h), dt)
