@@ -12,10 +12,9 @@ numba.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
 __version__ = "0.1.0"
+
+from ._lazy import lazy_exports  # noqa: E402 (after __version__: the modules read it)
 
 _EXPORTS = {
     "animate": ".pipeline",
@@ -38,12 +37,8 @@ _EXPORTS = {
 }
 __all__ = list(_EXPORTS)
 
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name], __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, _dir = lazy_exports(__name__, _EXPORTS)
 
 
 def __dir__() -> list[str]:
-    return sorted(__all__ + ["__version__"])
+    return _dir() + ["__version__"]

@@ -22,7 +22,7 @@ from typing import Callable
 
 from .errors import InputError, Interrupted, StillwaveError
 from .masks import check_water
-from .scene import FIT_STATE_FILE, STAGE_FILES, SUMMARY_FILES, VIDEO_FILE, VIEWER_FILE, Scene, create_scene
+from .scene import FIT_STATE_FILE, SCENE_FILE, STAGE_FILES, SUMMARY_FILES, VIDEO_FILE, VIEWER_FILE, Scene, create_scene
 
 __all__ = ["AnimateSettings", "AnimateOutput", "animate", "example_photo", "EXAMPLE", "STAGES"]
 
@@ -85,7 +85,7 @@ class AnimateOutput:
         fit = self.scene.fit
         return {"out": str(self.out), "seconds": round(self.seconds, 2),
                 "stages": {k: round(v, 2) for k, v in self.stages.items()},
-                "energy": fit.get("energy"), "water_fraction": self.scene.meta.get("water_fraction")}
+                "energy": fit.get("energy"), "water_fraction": self.scene.water_fraction}
 
 
 def _video_ok(path: Path, n_frames: int, size: tuple[int, int] | None) -> bool:
@@ -234,5 +234,5 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         raise
 
     scene = Scene.open(out)
-    files = tuple(f for f in ("scene.json", scene.meta["files"]["photo"], *SUMMARY_FILES) if (out / f).is_file())
+    files = tuple(f for f in (SCENE_FILE, scene.path("photo").name, *SUMMARY_FILES) if scene.file(f).is_file())
     return AnimateOutput(out=out, scene=scene, seconds=time.perf_counter() - t_all, stages=times, files=files)

@@ -68,6 +68,7 @@ def run(args) -> int:
         if not args.quiet:
             print(f"wrote {out} ({r.size[0]}x{r.size[1]}, t = {args.time:g} s) in {r.seconds:.1f} s")
         return 0
+    # the even-sides note is printed even with --quiet (it says the output is not the size asked for)
     r = render_video(scene, out, VideoSettings(fps=args.fps, **common), params=params, progress=not args.quiet,
                      notify=lambda m: print(m, file=sys.stderr) if (say or "even sides" in m) else None)
     if not args.quiet:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from ..errors import InputError
@@ -84,7 +83,3 @@ BUILDERS = {
     "water": build_water,
     "random": build_random_water,
 }
-
-
-def _unused(_: np.ndarray) -> None:  # pragma: no cover
-    pass
