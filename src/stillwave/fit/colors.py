@@ -1,6 +1,7 @@
 """Solving the 15 linear colour numbers (water colour and SH) given the geometry (DESIGN.md).
 
-For a fixed geometry the shading is C = (0.8 T + 0.2 Y.s) (F + (1 - F) o), per colour channel
+For a fixed geometry the shading is C = (0.8 T + 0.2 Y.s) (F + (1 - F) o) (the weights:
+render.shading.REFLECT_TEXTURE_WEIGHT, REFLECT_SH_WEIGHT), per colour channel
 bilinear in the water colour o and the SH coefficients s. The wave realisation of a candidate
 differs from the photo's, so pixels are not matched one by one: both sides are reduced to
 alpha-weighted means over a grid of blocks, where the model's block mean is exactly bilinear in
@@ -14,6 +15,13 @@ import numba as nb
 import numpy as np
 
 from ..params import SPEC_BY_NAME, Params
+from ..render.layout import COMP_ALPHA, COMP_FRESNEL, COMP_SH, COMP_TEX, N_SH
+from ..render.shading import REFLECT_SH_WEIGHT as SW
+from ..render.shading import REFLECT_TEXTURE_WEIGHT as TW
+
+#: The block sums read the texture and SH channels as one run (the layout puts them first).
+_N_TY = COMP_SH + N_SH
+assert COMP_TEX == 0 and COMP_SH == 3
 
 __all__ = ["ColorStats", "color_stats", "color_stats_batch", "solve_colors"]
 
@@ -78,7 +86,7 @@ def color_stats(comp, target: np.ndarray | None = None, *, blocks: int = 8) -> C
     p = comp.photo if target is None else target
     h, w = comp.alpha.shape
     if h % blocks == 0 and w % blocks == 0:
-        # the kernel's 12-channel layout, so one implementation (color_stats_batch) serves both
+        # the kernel's layout (layout.COMP_*), so one implementation (color_stats_batch) serves both
         packed = np.concatenate([comp.tex, comp.sh_basis, comp.fresnel[..., None], comp.alpha[..., None], comp.photo], -1)
         return color_stats_batch(np.ascontiguousarray(packed, dtype=np.float32)[None], p, blocks=blocks)[0]
     return _color_stats_general(comp, p, blocks)
@@ -99,7 +107,7 @@ def _color_stats_general(comp, p: np.ndarray, blocks: int) -> ColorStats:
 def _block_sums_batch(comps, target, blocks, out):
     """out (B, blocks^2, 18) float64: per block, sum a; sum a F (T, Y); sum a (T, Y, target).
 
-    comps (B, h, w, 12) float32 in the kernel's layout (T 0:3, Y 3:7, F 7, alpha 8, photo 9:12)."""
+    comps (B, h, w, N_COMPONENTS) float32 in the kernel's layout (layout.COMP_*)."""
     nb_, h, w = comps.shape[0], comps.shape[1], comps.shape[2]
     bh = h // blocks
     bw = w // blocks
@@ -110,12 +118,12 @@ def _block_sums_batch(comps, target, blocks, out):
             acc = np.zeros(18)
             for y in range(by * bh, (by + 1) * bh):
                 for x in range(bx * bw, (bx + 1) * bw):
-                    al = np.float64(comps[b, y, x, 8])
+                    al = np.float64(comps[b, y, x, COMP_ALPHA])
                     if al == 0.0:
                         continue
-                    af = al * comps[b, y, x, 7]
+                    af = al * comps[b, y, x, COMP_FRESNEL]
                     acc[0] += al
-                    for k in range(7):
+                    for k in range(_N_TY):
                         v = np.float64(comps[b, y, x, k])
                         acc[1 + k] += af * v
                         acc[8 + k] += al * v
@@ -125,7 +133,7 @@ def _block_sums_batch(comps, target, blocks, out):
 
 
 def color_stats_batch(comps: np.ndarray, target: np.ndarray, *, blocks: int = 8) -> list[ColorStats]:
-    """color_stats of every frame of a (B, h, w, 12) components array (render_components_batch's
+    """color_stats of every frame of a (B, h, w, N_COMPONENTS) components array (render_components_batch's
     layout) against one target (h, w, 3) in [0, 1]; h and w divisible by ``blocks``. One
     parallel pass in float64, instead of numpy block sums per frame."""
     nb_, h, w = comps.shape[:3]
@@ -206,8 +214,8 @@ def _solve_colors_nb(tf, t1f, fy, f1y, tgt, sw, oc, sh, sh0, lo, hi, olo, ohi, s
             b = np.empty(nblk + 4)
             for r in range(nblk):
                 for q in range(4):
-                    a[r, q] = 0.2 * (fy[r, q] + oc[c] * f1y[r, q]) * sw[r]
-                b[r] = (tgt[r, c] - 0.8 * (tf[r, c] + oc[c] * t1f[r, c])) * sw[r]
+                    a[r, q] = SW * (fy[r, q] + oc[c] * f1y[r, q]) * sw[r]
+                b[r] = (tgt[r, c] - TW * (tf[r, c] + oc[c] * t1f[r, c])) * sw[r]
             ss = 0.0
             for q in range(4):
                 col = 0.0
@@ -225,11 +233,11 @@ def _solve_colors_nb(tf, t1f, fy, f1y, tgt, sw, oc, sh, sh0, lo, hi, olo, ohi, s
             num = 0.0
             den = 0.0
             for r in range(nblk):
-                r0 = 0.8 * tf[r, c]
-                r1 = 0.8 * t1f[r, c]
+                r0 = TW * tf[r, c]
+                r1 = TW * t1f[r, c]
                 for q in range(4):
-                    r0 += 0.2 * fy[r, q] * sh[q, c]
-                    r1 += 0.2 * f1y[r, q] * sh[q, c]
+                    r0 += SW * fy[r, q] * sh[q, c]
+                    r1 += SW * f1y[r, q] * sh[q, c]
                 den += (sw[r] * r1) ** 2
                 num += sw[r] ** 2 * r1 * (tgt[r, c] - r0)
             if den > 1e-12:
@@ -270,15 +278,15 @@ def solve_colors(stats: ColorStats, base: Params, *, sweeps: int = 6, ridge: flo
     for _ in range(sweeps):
         for c in range(3):
             # s for fixed o:   m = 0.8 (tf + o t1f) + 0.2 (fy + o f1y) . s
-            a = 0.2 * (fy + oc[c] * f1y) * sw[:, None]
-            b = (tgt[:, c] - 0.8 * (tf[:, c] + oc[c] * t1f[:, c])) * sw
+            a = SW * (fy + oc[c] * f1y) * sw[:, None]
+            b = (tgt[:, c] - TW * (tf[:, c] + oc[c] * t1f[:, c])) * sw
             mu = np.sqrt(ridge * float(np.mean(np.sum(a * a, 0))))
             a = np.vstack([a, mu * np.eye(4)])
             b = np.concatenate([b, mu * sh0[:, c]])
             sh[:, c] = _bounded_lstsq(a, b, lo, hi)
             # o for fixed s:   m = [0.8 tf + 0.2 fy.s] + o [0.8 t1f + 0.2 f1y.s]
-            r0 = 0.8 * tf[:, c] + 0.2 * fy @ sh[:, c]
-            r1 = 0.8 * t1f[:, c] + 0.2 * f1y @ sh[:, c]
+            r0 = TW * tf[:, c] + SW * fy @ sh[:, c]
+            r1 = TW * t1f[:, c] + SW * f1y @ sh[:, c]
             den = float(np.sum((sw * r1) ** 2))
             if den > 1e-12:
                 oc[c] = float(np.clip(np.sum(sw**2 * r1 * (tgt[:, c] - r0)) / den, olo, ohi))

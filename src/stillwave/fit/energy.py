@@ -19,6 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import NoWaterError
+from ..masks import WATER_THRESHOLD
 from ..params import Params
 from .colors import color_stats_batch, solve_colors
 from .dists import DISTS, Backbone, load_backbone
@@ -52,8 +53,7 @@ class EnergyVariant:
 
 #: All variants but ``full256`` share the FFT grid (128), hence the wave realisation: with another
 #: grid the same seed gives other waves, and a search tuned to one realisation does not transfer
-#: (measured: Spearman with the full energy 0.865 for a 128-grid cheap energy against a 256-grid
-#: full one, 0.986 against a 128-grid full one; docs/FIT.md).
+#: (docs/FIT.md, performance).
 VARIANTS: dict[str, EnergyVariant] = {
     "full": EnergyVariant("full", 256, 128, 5, None),
     "cheap": EnergyVariant("cheap", 128, 128, 5, 64, precision="auto"),
@@ -73,13 +73,13 @@ class EnergyTerms:
     hist: np.ndarray  #: (B,) E_C
 
 
-def water_window(mask: np.ndarray, threshold: int = 128) -> tuple[float, float, float, float]:
+def water_window(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> tuple[float, float, float, float]:
     """Bounding box (x0, y0, x1, y1) of the water (mask >= threshold), normalised image coordinates."""
     if mask.ndim != 2:
         raise ValueError(f"mask must be (H, W), got {mask.shape}")
     ys, xs = np.nonzero(mask >= threshold)
     if len(xs) == 0:
-        raise NoWaterError("the mask has no water (no pixel >= 128): nothing to fit")
+        raise NoWaterError(f"the mask has no water (no pixel >= {threshold}): nothing to fit")
     h, w = mask.shape
     return (xs.min() / w, ys.min() / h, (xs.max() + 1) / w, (ys.max() + 1) / h)
 
@@ -146,10 +146,11 @@ class Energy:
         target = self.target.astype(np.float32) / 255.0
         ridges = [DEFAULT_RIDGE] * len(params) if ridges is None else list(ridges)
         # a chunk of sets per kernel call: one parallel region and one batched FFT instead of one
-        # per set (which cost 2x, far more when another process holds a core); 3 MB per set
+        # per set (docs/FIT.md, performance); 3 MB per set
         for c0 in range(0, len(params), SOLVE_CHUNK):
             chunk = params[c0 : c0 + SOLVE_CHUNK]
-            # a per-thread buffer kept between calls (the search renders on a worker thread)
+            # a per-thread buffer kept between calls (render.scratch; the search renders on a
+            # worker thread)
             buf = scratch("solve-components", (SOLVE_CHUNK, s, s, N_COMPONENTS), np.float32)
             comps = components_array(self.images, chunk, self.time, size=(s, s), window=self.window,
                                      settings=self.settings, out=buf[: len(chunk)])

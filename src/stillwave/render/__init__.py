@@ -32,9 +32,26 @@ _EXPORTS = {
     "water_coverage": ".frames",
     "scratch": ".frames",
     "FULL_WINDOW": ".frames",
-    "N_COMPONENTS": ".kernel",
     "Camera": ".camera",
+    "horizon_v": ".camera",
     "SurfacePyramid": ".ocean",
+    "gaussian_noise": ".ocean",
+    "mirror_texture": ".textures",
+    # the data layouts and the constants the viewer's GLSL shares with the kernel
+    "N_COMPONENTS": ".layout",
+    "SH_C0": ".shading",
+    "SH_C1": ".shading",
+    "WATER_IOR": ".shading",
+    "SCHLICK_F0": ".shading",
+    "REFLECT_TEXTURE_WEIGHT": ".shading",
+    "REFLECT_SH_WEIGHT": ".shading",
+    "MAX_DISTANCE": ".kernel",
+    "MIN_REFLECT_FRACTION": ".kernel",
+    "HORIZON_FADE": ".kernel",
+    "FAR_WALL": ".kernel",
+    "INTERSECT_STEPS": ".kernel",
+    "MAX_SLOPE": ".ocean",
+    "MIN_NORMAL_Y": ".ocean",
 }
 __all__ = list(_EXPORTS)
 
