@@ -136,19 +136,15 @@ KERNEL_CONSTANTS = (
     "SH_C0", "SH_C1", "WATER_IOR", "SCHLICK_F0", "REFLECT_TEXTURE_WEIGHT", "MAX_DISTANCE",
     "MIN_REFLECT_FRACTION", "HORIZON_FADE", "FAR_WALL", "INTERSECT_STEPS",
 )
-OCEAN_CONSTANTS = ("MAX_SLOPE",)
+OCEAN_CONSTANTS = ("MAX_SLOPE", "MIN_NORMAL_Y")
 INT_CONSTANTS = ("INTERSECT_STEPS",)
-#: The smallest normal y the ocean keeps (folded facets), from stillwave.render.ocean._fields_row.
-MIN_NORMAL_Y = 0.25
 
 
 def kernel_constants() -> dict[str, float]:
-    """The numbers the GLSL shares with stillwave.render (kernel and ocean), read from there."""
-    from ..render import kernel, ocean
+    """The numbers the GLSL shares with stillwave.render (kernel, shading and ocean), read from there."""
+    from .. import render
 
-    out: dict[str, float] = {n: getattr(kernel, n) for n in KERNEL_CONSTANTS}
-    out.update({n: getattr(ocean, n) for n in OCEAN_CONSTANTS})
-    out["MIN_NORMAL_Y"] = MIN_NORMAL_Y
+    out: dict[str, float] = {n: getattr(render, n) for n in KERNEL_CONSTANTS + OCEAN_CONSTANTS}
     return {k: (int(v) if k in INT_CONSTANTS else float(v)) for k, v in out.items()}
 
 
@@ -183,7 +179,7 @@ def viewer_data(
     photo_uris: Sequence[str | None] | None = None,
 ) -> dict:
     """The JSON object the page reads (everything but the code)."""
-    from ..render.ocean import gaussian_noise
+    from ..render import gaussian_noise
 
     settings.validate()
     if not photos or len(photos) != len(reflections):
