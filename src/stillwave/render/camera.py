@@ -106,6 +106,8 @@ def horizon_v(params: Params) -> float:
 
 #: The boundary map's value for a non-water pixel with no water below it in its column.
 NO_BOUNDARY = np.float32(9.0)
+#: Footings above this (NDC y; real ones lie in [-1, 1]) are NO_BOUNDARY: no wall stands there.
+NO_BOUNDARY_LIMIT = 2.0
 
 
 @nb.njit(cache=True, parallel=True)
@@ -174,7 +176,7 @@ def _wall_footings(march, offset, out):
             if m >= 0.0:
                 continue
             yb = -np.float64(m) - offset
-            if yb > 2.0 or yb == last:
+            if yb > NO_BOUNDARY_LIMIT or yb == last:
                 continue
             last = yb
             if out.shape[0] == 0:  # counting pass

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
-from .camera import MARCH_OFFSET
+from .camera import MARCH_OFFSET, NO_BOUNDARY_LIMIT
 from .layout import (
     BACKDROP_ALPHA, CAM_ASPECT, CAM_FX, CAM_FY, CAM_FZ, CAM_HEIGHT, CAM_RX, CAM_RY, CAM_RZ, CAM_SCALE_U, CAM_SCALE_V, CAM_TAN_HALF,
     CAM_UX, CAM_UY, CAM_UZ, COMP_ALPHA, COMP_FRESNEL, COMP_PHOTO, COMP_SH, COMP_TEX, FIELD_DX, FIELD_DZ, FIELD_ETA,
@@ -250,7 +250,7 @@ def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
                     k += int(dd * inv_step_px) - 1
                 continue
             yb = -m - MARCH_OFFSET  # the footing of this pixel's wall
-            if yb > 2.0 or rh2 < 1e-12:
+            if yb > NO_BOUNDARY_LIMIT or rh2 < 1e-12:
                 continue
             # step 2: the wall proxy stands on the water plane under the boundary below this pixel
             a = (2.0 * u - 1.0) * cam[CAM_TAN_HALF] * cam[CAM_ASPECT]
