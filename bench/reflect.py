@@ -10,6 +10,11 @@ taken as the texture (identity), and for the input blurred with the Gaussian tha
 at a reduced resolution). When DATA has no held-out shards, a held-out set is rendered first
 (seeded, into a temporary folder).
 
+Authors' scenes (issue 14): on ../shared/authors-demo (skipped, saying why, when absent), with
+the authors' mask given, our texture against theirs: l1_gain, l1_gain_photo and clipped per
+scene (``authors_scenes``) and their means (``authors_l1_gain``, ``authors_l1_gain_photo``,
+``authors_clipped``); see :func:`authors`.
+
 Speed: a child process per size (OMP_WAIT_POLICY=PASSIVE unless set) runs predict_reflection
 with the default settings on a 4032×3024 photo with ~44% water (a warm-up on a small photo
 first), reporting the median and spread of --repeat runs and its peak resident memory (VmHWM). Prints one JSON object as its last line.
@@ -55,23 +60,21 @@ def _heldout(data: Path | None) -> tuple[np.ndarray, np.ndarray, str]:
 
 
 def _predict(net, x8: np.ndarray, m: np.ndarray, factor: int = 1, batch: int = 16) -> np.ndarray:
-    """(N, 224, 224, 3) float predictions; with factor > 1 the masked input is downscaled by it,
-    predicted, and the prediction upsampled back (bilinear)."""
+    """(N, 224, 224, 3) float predictions in [0, 1] (train.predict_pairs: the network's own
+    formulation, plain or colour-normalised); with factor > 1 the input and mask are downscaled
+    by it, predicted, and the prediction upsampled back (bilinear)."""
     import cv2
-    import torch
 
-    out = []
-    for i in range(0, len(x8), batch):
-        xb = x8[i : i + batch].astype(np.float32) / 255.0 * m[i : i + batch, ..., None]
-        if factor > 1:
-            s = 224 // factor
-            xb = np.stack([cv2.resize(t, (s, s), interpolation=cv2.INTER_AREA) for t in xb])
-        with torch.inference_mode():
-            y = net(torch.from_numpy(xb.transpose(0, 3, 1, 2).copy())).clamp_(0, 1).permute(0, 2, 3, 1).numpy()
-        if factor > 1:
-            y = np.stack([cv2.resize(t, (224, 224), interpolation=cv2.INTER_LINEAR) for t in y])
-        out.append(y)
-    return np.concatenate(out)
+    from stillwave_train.reflect.train import predict_pairs
+
+    if factor > 1:
+        s = 224 // factor
+        x8 = np.stack([cv2.resize(t, (s, s), interpolation=cv2.INTER_AREA) for t in x8])
+        m = np.stack([cv2.resize(t, (s, s), interpolation=cv2.INTER_AREA) for t in m])
+    y = np.clip(predict_pairs(net, x8, m, batch), 0, 1)
+    if factor > 1:
+        y = np.stack([cv2.resize(t, (224, 224), interpolation=cv2.INTER_LINEAR) for t in y])
+    return y
 
 
 def quality(args) -> dict:
@@ -79,7 +82,7 @@ def quality(args) -> dict:
     import torch
 
     from stillwave.reflect.build import load_net
-    from stillwave_train.reflect.train import heldout_masks, water_l1
+    from stillwave_train.reflect.train import heldout_masks, l1_gain, predict_pairs, water_l1
 
     torch.set_num_threads(args.threads or torch.get_num_threads())
     x8, y8, where = _heldout(args.data)
@@ -91,6 +94,9 @@ def quality(args) -> dict:
     p_full = _predict(net, x8, m)
     res["l1_heldout"] = water_l1(p_full, y, m)
     res["l1_identity"] = water_l1(x, y, m)
+    # realism_judge's l1_gain (best per-channel gain: colour and brightness are the fit's)
+    res["l1_gain_heldout"] = l1_gain(np.clip(predict_pairs(net, x8, m), 0, None), y, m)
+    res["l1_gain_identity"] = l1_gain(x, y, m)
     blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}
     best = min(blur, key=blur.get)
     res["l1_blur"], res["blur_sigma_px"] = blur[best], best
@@ -113,6 +119,69 @@ def quality(args) -> dict:
     res["l1_target_down_up_half"] = water_l1(down_up(2), y, m)
     res["l1_target_down_up_quarter"] = water_l1(down_up(4), y, m)
     return {k: (round(v, 5) if isinstance(v, float) else v) for k, v in res.items()}
+
+
+AUTHORS = REPO.parent / "shared" / "authors-demo"
+JUDGE = REPO.parent / "shared" / "tools" / "realism_judge.py"
+
+
+def authors(weights: str | None) -> dict:
+    """Issue 14: on the paper authors' own scenes (../shared/authors-demo: their photo, mask and
+    texture), our texture from their photo and mask against their texture with
+    ../shared/tools/realism_judge.py's texture mode: l1_gain (best per-channel gain), the same
+    for the photo itself (l1_gain_photo, the baseline to beat), and the fraction of water
+    pixels with a channel at 254 or more (clipped; also the authors' texture's own). The files
+    are read where they are, never copied; the target is l1_gain <= 0.8 l1_gain_photo and
+    clipped <= the authors' + 1 percentage point on every scene."""
+    if not AUTHORS.is_dir():
+        return {"authors_skipped": f"{AUTHORS} is absent (the authors' demo scenes are not shipped with stillwave)"}
+    if not JUDGE.is_file():
+        return {"authors_skipped": f"{JUDGE} is absent"}
+    import importlib.util
+
+    from PIL import Image, ImageOps
+
+    from stillwave.io import load_photo
+    from stillwave.reflect.build import load_net
+    from stillwave.reflect.infer import predict_reflection
+
+    spec = importlib.util.spec_from_file_location("realism_judge", JUDGE)
+    judge = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(judge)
+    net = load_net(weights)
+    per: dict = {}
+    with tempfile.TemporaryDirectory(prefix="stillwave-authors-") as tmp:
+        for d in sorted(p for p in AUTHORS.iterdir() if (p / "org1.jpg").is_file() and (p / "msk.png").is_file() and (p / "tex1.jpg").is_file()):
+            import cv2
+
+            photo = load_photo(d / "org1.jpg")
+            mask = np.asarray(ImageOps.exif_transpose(Image.open(d / "msk.png")).convert("L"))
+            if mask.shape != photo.shape[:2]:
+                mask = cv2.resize(mask, (photo.shape[1], photo.shape[0]), interpolation=cv2.INTER_LINEAR)
+            t0 = time.perf_counter()
+            tex = predict_reflection(photo, np.ascontiguousarray(mask), net)
+            dt = time.perf_counter() - t0
+            out = Path(tmp) / f"{d.name}.png"
+            Image.fromarray(tex).save(out)
+            sc = judge.texture_scores(str(d / "org1.jpg"), str(out), str(d / "msk.png"), str(d / "tex1.jpg"))
+            ref = judge.load(str(d / "tex1.jpg"))
+            w = judge.load(str(d / "msk.png"), (ref.shape[1], ref.shape[0]), "L") > 0.5
+            sc["clipped_authors"] = float((ref[w] >= 254 / 255).any(1).mean())
+            sc = {k: round(float(v), 4) for k, v in sc.items()}
+            sc["target_met"] = bool(sc["l1_gain"] <= 0.8 * sc["l1_gain_photo"] and sc["clipped"] <= sc["clipped_authors"] + 0.01)
+            sc["seconds"] = round(dt, 1)
+            per[d.name] = sc
+    if not per:
+        return {"authors_skipped": f"no scene with org1.jpg, msk.png and tex1.jpg in {AUTHORS}"}
+    mean = lambda k: round(float(np.mean([v[k] for v in per.values()])), 4)  # noqa: E731
+    return {
+        "authors_scenes": per,
+        "authors_l1_gain": mean("l1_gain"),
+        "authors_l1_gain_photo": mean("l1_gain_photo"),
+        "authors_clipped": mean("clipped"),
+        "authors_clipped_authors": mean("clipped_authors"),
+        "authors_targets_met": f"{sum(v['target_met'] for v in per.values())}/{len(per)}",
+    }
 
 
 def _affine_fit(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -197,6 +266,7 @@ def main() -> int:
     ap.add_argument("--8k", dest="eightk", action="store_true", help="also time a 7680×4320 photo")
     ap.add_argument("--skip-quality", action="store_true")
     ap.add_argument("--skip-speed", action="store_true")
+    ap.add_argument("--skip-authors", action="store_true", help="skip the scenes of ../shared/authors-demo")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -219,6 +289,8 @@ def main() -> int:
     if not args.skip_quality:
         res.update(quality(args))
         res["network_beats_baselines"] = bool(res["l1_heldout"] < min(res["l1_identity"], res["l1_blur"]))
+    if not args.skip_authors:
+        res.update(authors(args.weights))
     if not args.skip_speed:
         res.update(speed(4032, 3024, args.repeat, args.weights))
         if args.eightk:

@@ -20,7 +20,7 @@ import torch
 from .. import tiling
 from ..errors import NoWaterError
 from ..masks import WATER_THRESHOLD
-from .net import ReflectionUNet, fuse_batchnorm
+from .net import ReflectionUNet, fuse_batchnorm, water_mean
 
 __all__ = [
     "PATCH",
@@ -31,12 +31,20 @@ __all__ = [
     "stitch_patches",
     "inpaint_non_water",
     "predict_reflection",
+    "headroom",
 ]
 
 #: Patch side of the network's training data (paper §3).
 PATCH = 224
 #: Overlap between neighbouring patches in each dimension (paper §3).
 OVERLAP = 0.8
+#: Headroom of the colour-normalised network's texture (:func:`headroom`): the brightest
+#: water (this percentile of each pixel's largest channel) is scaled to at most HEADROOM_LEVEL,
+#: and above KNEE a pixel's channels are compressed together towards TOP (never reached).
+HEADROOM_PERCENTILE = 99.5
+HEADROOM_LEVEL = 0.9
+KNEE = 0.85
+TOP = 250.0 / 255.0
 
 
 @dataclass(frozen=True)
@@ -180,14 +188,37 @@ def inpaint_non_water(tex: np.ndarray, fill: np.ndarray, *, radius: int = 5, coa
     return ((out.astype(np.uint32) + 128) // 257).astype(np.uint8)
 
 
-def _torch_predictor(net: torch.nn.Module) -> Callable[[np.ndarray], np.ndarray]:
+def _torch_predictor(net: torch.nn.Module, upper: float | None = 1.0) -> Callable[[np.ndarray], np.ndarray]:
     def predict(tiles: np.ndarray) -> np.ndarray:
         x = torch.from_numpy(np.ascontiguousarray(tiles.transpose(0, 3, 1, 2)))
         with torch.inference_mode():
-            y = net(x).clamp_(0.0, 1.0).permute(0, 2, 3, 1).numpy()
+            y = net(x).clamp_(0.0, upper).permute(0, 2, 3, 1).numpy()
         return y
 
     return predict
+
+
+def headroom(tex: np.ndarray, water: np.ndarray) -> np.ndarray:
+    """(H, W, 3) float32 in [0, TOP]: a texture of unbounded brightness made storable in 8 bits
+    without saturating, with each pixel's colour (channel ratios) kept.
+
+    One gain for the whole texture brings the brightest water (HEADROOM_PERCENTILE of each
+    pixel's largest channel) down to HEADROOM_LEVEL when it is brighter (a gain the fit's water
+    colour absorbs); the few pixels still above KNEE are compressed smoothly towards TOP
+    (250/255), so no channel of any pixel reaches 254.
+    """
+    tex = np.maximum(tex, 0.0).astype(np.float32)
+    mx = tex.max(-1)
+    ref = float(np.percentile(mx[water], HEADROOM_PERCENTILE)) if water.any() else float(mx.max(initial=0.0))
+    if ref > HEADROOM_LEVEL:
+        tex *= HEADROOM_LEVEL / ref
+        mx *= HEADROOM_LEVEL / ref
+    room = TOP - KNEE
+    over = mx > KNEE
+    if over.any():
+        squeezed = KNEE + room * (1.0 - np.exp(-(mx[over] - KNEE) / room))
+        tex[over] *= (squeezed / mx[over])[:, None]
+    return tex
 
 
 def predict_reflection(
@@ -210,9 +241,10 @@ def predict_reflection(
         raise ValueError(f"predict_reflection: mask must be {photo.shape[:2]} uint8, got {mask.shape} {mask.dtype}")
     if not (mask >= WATER_THRESHOLD).any():
         raise NoWaterError("the water mask is empty: there is no water to take a reflection from")
+    norm_ref = float(getattr(net.cfg, "norm_ref", 0.0)) if isinstance(net, ReflectionUNet) else 0.0
     if isinstance(net, ReflectionUNet):
         net = fuse_batchnorm(net)
-    predict = _torch_predictor(net) if isinstance(net, torch.nn.Module) else net
+    predict = _torch_predictor(net, None if norm_ref > 0 else 1.0) if isinstance(net, torch.nn.Module) else net
     h, w = mask.shape
     scale = 1.0 if not s.work_size or max(h, w) <= s.work_size else s.work_size / max(h, w)
     if scale < 1.0:
@@ -226,7 +258,12 @@ def predict_reflection(
     water = m_small >= WATER_THRESHOLD
     if not water.any():  # a sliver of water vanished in the downscale: keep its strongest pixel
         water = m_small == m_small.max()
+    if norm_ref > 0:  # colour-normalised network: divide by the water's mean colour, predict, undo
+        mu = water_mean(x, water.astype(np.float32))
+        x *= norm_ref / mu
     tex, wsum = stitch_patches(x, water, predict, overlap=s.overlap, sigma=s.sigma, batch=s.batch)
+    if norm_ref > 0:
+        tex = headroom(tex * (mu / norm_ref), water & (wsum > 0))
     tex8 = np.clip(np.round(tex * 255.0), 0, 255).astype(np.uint8)
     tex8 = inpaint_non_water(tex8, ~water | (wsum <= 0), radius=s.inpaint_radius, coarse_size=s.inpaint_size)
     if scale < 1.0:

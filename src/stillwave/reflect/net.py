@@ -9,11 +9,21 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-__all__ = ["NetConfig", "ReflectionUNet", "ResidualBlock", "fuse_batchnorm", "masked_l1"]
+__all__ = [
+    "NetConfig",
+    "ReflectionUNet",
+    "ResidualBlock",
+    "fuse_batchnorm",
+    "masked_l1",
+    "water_mean",
+    "normalise_pair",
+    "NORM_REF",
+]
 
 #: The paper's weight of the loss on pixels outside the water (§3, "Loss evaluation").
 LAMBDA_NON_WATER = 0.1
@@ -33,8 +43,13 @@ class NetConfig:
     """channels of the bottleneck (1/8 resolution) and its five residual blocks"""
     n_res: int = 5
     """number of residual blocks"""
+    norm_ref: float = 0.0
+    """0: the input and output are sRGB in [0, 1] (the first shipped weights). > 0: colour-
+    normalised: the input is the photo divided per channel by its water's mean and multiplied
+    by ``norm_ref``; the output, multiplied back by mean / norm_ref, is the texture up to one
+    brightness gain, with the photo's colours (:func:`normalise_pair`, docs/REFLECT.md)"""
 
-    def to_dict(self) -> dict[str, int]:
+    def to_dict(self) -> dict[str, float]:
         return asdict(self)
 
 
@@ -144,3 +159,34 @@ def masked_l1(pred: torch.Tensor, target: torch.Tensor, mask: torch.Tensor, lam:
         raise ValueError(f"masked_l1: shapes differ: {tuple(pred.shape)}, {tuple(target.shape)}, {tuple(mask.shape)}")
     w = mask + lam * (1.0 - mask)
     return (w * (pred - target).abs()).mean()
+
+
+#: The colour-normalised network's reference mean (input water mean per channel).
+NORM_REF = 0.3
+
+
+def water_mean(x: np.ndarray, m: np.ndarray, floor: float = 1.0 / 255.0) -> np.ndarray:
+    """(..., 3) per-channel mean of x (..., H, W, 3) weighted by the water mask m (..., H, W),
+    floored so a black patch cannot divide by zero."""
+    w = m[..., None]
+    num = (x * w).sum(axis=(-3, -2))
+    den = np.maximum(w.sum(axis=(-3, -2)), 1e-6)
+    return np.maximum(num / den, floor)
+
+
+def normalise_pair(x: np.ndarray, y: np.ndarray, m: np.ndarray, ref: float = NORM_REF) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The colour-normalised training pair: (input, target, input's water mean).
+
+    x, y: (..., H, W, 3) float in [0, 1] (rendered water, texture); m: (..., H, W) water mask.
+    The input is divided per channel by its water's mean (times ``ref``); the target is
+    divided per channel by its own water's mean and multiplied by the ratio of the two means'
+    brightness (the channel averages). So the network keeps no colour cast of its own (the
+    photo's colours come back when the prediction is multiplied by the input's mean / ref) and
+    learns only the structure and one brightness gain; the water colour of the fit absorbs a
+    per-channel gain anyway, and no colour can be told apart from the water's from one photo.
+    """
+    mx, my = water_mean(x, m), water_mean(y, m)
+    xn = x * (ref / mx)[..., None, None, :] * m[..., None]
+    gain = my.mean(-1, keepdims=True) / mx.mean(-1, keepdims=True)
+    yn = y * (ref / my * gain)[..., None, None, :]
+    return xn.astype(np.float32), yn.astype(np.float32), mx

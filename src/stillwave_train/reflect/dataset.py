@@ -47,6 +47,10 @@ __all__ = [
     "generate",
     "load_shard",
     "list_shards",
+    "sample_water_color",
+    "render_components_pair",
+    "shade_components_np",
+    "random_colors",
 ]
 
 PATCH = 224
@@ -77,7 +81,7 @@ class Source:
 
 def _canonical(name: str) -> str:
     stem = Path(name).stem.lower()
-    for prefix in ("plasma-", "lomiri-", "gnome-", "kodak-", "sklearn-"):
+    for prefix in ("plasma-", "lomiri-", "gnome-", "kodak-", "sklearn-", "skimage-"):
         if stem.startswith(prefix):
             stem = stem[len(prefix) :]
     return stem
@@ -242,6 +246,36 @@ def _sh_from_hemisphere(rng: np.random.Generator, n_points: int = 6) -> np.ndarr
     return sh
 
 
+#: Water-colour families of real lakes, rivers and seas (HSV boxes: hue in degrees, s, v) and
+#: their weights. The supplemental's "blue-ish, not overly bright" box is the first; alone it
+#: taught the network to push every photo's red up (docs/REFLECT.md).
+WATER_COLOR_FAMILIES: tuple[tuple[str, float, tuple[float, float], tuple[float, float], tuple[float, float]], ...] = (
+    ("blue", 0.25, (150.0, 240.0), (0.25, 0.85), (0.08, 0.55)),
+    ("brown", 0.15, (15.0, 50.0), (0.25, 0.80), (0.10, 0.60)),
+    ("green", 0.15, (60.0, 150.0), (0.20, 0.70), (0.10, 0.60)),
+    ("grey", 0.20, (0.0, 360.0), (0.00, 0.15), (0.10, 0.90)),
+    ("bright", 0.15, (0.0, 360.0), (0.00, 0.35), (0.55, 0.95)),
+    ("sunset", 0.10, (0.0, 40.0), (0.30, 0.80), (0.30, 0.90)),
+)
+
+
+def sample_water_color(rng: np.random.Generator) -> tuple[float, float, float]:
+    """A water colour (RGB in [0, 1]) from one of WATER_COLOR_FAMILIES: blue, brown, green,
+    grey, bright overcast and sunset water, uniform in each family's HSV box."""
+    w = np.array([f[1] for f in WATER_COLOR_FAMILIES])
+    _, _, (h0, h1), (s0, s1), (v0, v1) = WATER_COLOR_FAMILIES[int(rng.choice(len(w), p=w / w.sum()))]
+    return colorsys.hsv_to_rgb((rng.uniform(h0, h1) % 360.0) / 360.0, rng.uniform(s0, s1), rng.uniform(v0, v1))
+
+
+def random_colors(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(water colour (3,), SH (4, 3)): the colours of one pair, drawn again at training time
+    from realistic water (sample_water_color) and a random hemisphere sky (sample_params' SH)."""
+    sh = _sh_from_hemisphere(rng) * rng.uniform(0.8, 2.2)
+    sh[0] = np.clip(sh[0], 0.0, 2.0)
+    sh[1:] = np.clip(sh[1:], -1.0, 1.0)
+    return np.asarray(sample_water_color(rng), np.float64), sh
+
+
 def sample_params(rng: np.random.Generator) -> Params:
     """Random parameters within the valid ranges (supplemental).
 
@@ -352,6 +386,44 @@ def render_pair(rng: np.random.Generator, source_img: np.ndarray, renderer: Rend
     return np.asarray(img, np.uint8), texture_patch(frame), frame
 
 
+#: Components kept per pixel of a shard (v2): the texture at the reflected ray (uint8, 3), and
+#: float16 SH basis Y1x..Y1z at the reflected ray plus Fresnel (4); Y00 is a constant.
+AUX_CHANNELS = 4
+
+
+def render_components_pair(
+    rng: np.random.Generator, source_img: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, Frame]:
+    """(T (224, 224, 3) uint8, aux (224, 224, 4) float16, texture patch uint8, frame).
+
+    The renderer's shading inputs instead of a finished image: the water colour and SH enter
+    the shading only through ``(0.8 T + 0.2 SH(r)) * (F + (1 - F) oc)``, so one render gives
+    many pairs with different colours (:func:`shade_components_np`, at training time).
+    """
+    from stillwave.render import RenderSettings, SceneImages, components_array
+    from stillwave.render.layout import COMP_FRESNEL, COMP_SH, COMP_TEX
+
+    frame = sample_frame(rng, source_img)
+    images = SceneImages.from_arrays(frame.photo, frame.mask, frame.texture)
+    seed = int(rng.integers(0, 2**31 - 1))
+    c = components_array(images, [frame.params], frame.t, size=(PATCH, PATCH), window=frame.window, settings=RenderSettings(seed=seed))[0]
+    t8 = np.clip(np.rint(c[..., COMP_TEX : COMP_TEX + 3] * 255.0), 0, 255).astype(np.uint8)
+    aux = np.concatenate([c[..., COMP_SH + 1 : COMP_SH + 4], c[..., COMP_FRESNEL : COMP_FRESNEL + 1]], -1).astype(np.float16)
+    return t8, aux, texture_patch(frame), frame
+
+
+def shade_components_np(t8: np.ndarray, aux: np.ndarray, oc: np.ndarray, sh: np.ndarray) -> np.ndarray:
+    """(..., H, W, 3) float32 in [0, 1]: the renderer's shading (render/shading.py, all water)
+    of stored components with water colour oc (3,) and SH (4, 3)."""
+    from stillwave.render.shading import REFLECT_SH_WEIGHT, REFLECT_TEXTURE_WEIGHT, SH_C0
+
+    a = aux.astype(np.float32)
+    shv = SH_C0 * sh[0] + a[..., 0:1] * sh[1] + a[..., 1:2] * sh[2] + a[..., 2:3] * sh[3]
+    refl = REFLECT_TEXTURE_WEIGHT * (t8.astype(np.float32) / 255.0) + REFLECT_SH_WEIGHT * shv
+    f = a[..., 3:4]
+    return np.clip(refl * (f + (1.0 - f) * np.asarray(oc, np.float32)), 0.0, 1.0).astype(np.float32)
+
+
 # --- training masks ------------------------------------------------------------------------------
 def random_mask(rng: np.random.Generator, size: int = PATCH) -> np.ndarray:
     """(size, size) float32 in [0, 1], 1 = water: random shapes or their inverse (the paper draws
@@ -405,12 +477,21 @@ def _shard_rng(seed: int, split: str, index: int) -> np.random.Generator:
     return np.random.default_rng([seed, 0 if split == "train" else 1, index])
 
 
-def write_shard(path: Path, inputs: np.ndarray, targets: np.ndarray, meta: list[dict]) -> None:
+def write_shard(path: Path, inputs: np.ndarray, targets: np.ndarray, meta: list[dict], **extra: np.ndarray) -> None:
     from stillwave.io import atomic_write_bytes
 
     buf = _io.BytesIO()
-    np.savez(buf, input=inputs, target=targets, meta=np.array(json.dumps(meta)))
+    np.savez(buf, input=inputs, target=targets, meta=np.array(json.dumps(meta)), **extra)
     atomic_write_bytes(path, buf.getvalue())
+
+
+def load_components(path: str | Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """(T (N, 224, 224, 3) uint8, aux (N, 224, 224, 4) float16) of a shard written with
+    ``components=True``, or None for a shard of finished images only."""
+    with np.load(path, allow_pickle=False) as z:
+        if "tcomp" not in z.files:
+            return None
+        return z["tcomp"], z["aux"]
 
 
 def load_shard(path: str | Path) -> tuple[np.ndarray, np.ndarray, list[dict]]:
@@ -434,8 +515,14 @@ def generate(
     sources: Sequence[Source] | None = None,
     renderer: Renderer | None = None,
     log: Callable[[str], None] | None = print,
+    components: bool = False,
 ) -> list[Path]:
-    """Write shards ``root/split/shard-00000.npz`` ...; existing shards are kept (resumable)."""
+    """Write shards ``root/split/shard-00000.npz`` ...; existing shards are kept (resumable).
+
+    With ``components`` each pair also keeps the renderer's shading inputs (``tcomp``, ``aux``:
+    :func:`render_components_pair`), and its colours are drawn from realistic water
+    (:func:`random_colors`); ``input`` is those components shaded with them.
+    """
     root = Path(root)
     (root / split).mkdir(parents=True, exist_ok=True)
     sources = list(sources) if sources is not None else collect_sources()
@@ -453,16 +540,25 @@ def generate(
             continue
         rng = _shard_rng(seed, split, i)
         t0 = time.perf_counter()
-        ins, tgs, meta = [], [], []
+        ins, tgs, meta, tcs, auxs = [], [], [], [], []
         for _ in range(shard_size):
             group = skies if (skies and rng.random() < SKY_FRACTION) else photos
             src = group[int(rng.integers(0, len(group)))]
             img = load_source(src, cache)
-            x, y, fr = render_pair(rng, img, renderer)
+            if components:
+                t8, aux, y, fr = render_components_pair(rng, img)
+                oc, sh = random_colors(rng)
+                fr = Frame(**{**fr.__dict__, "params": fr.params.with_colors(oc, sh)})
+                x = np.clip(np.rint(shade_components_np(t8, aux, oc, sh) * 255.0), 0, 255).astype(np.uint8)
+                tcs.append(t8)
+                auxs.append(aux)
+            else:
+                x, y, fr = render_pair(rng, img, renderer)
             ins.append(x)
             tgs.append(y)
             meta.append({"source": src.key, "params": fr.params.to_dict(), "window": fr.window, "boundary_v": fr.boundary_v, "t": fr.t})
-        write_shard(path, np.stack(ins), np.stack(tgs), meta)
+        extra = {"tcomp": np.stack(tcs), "aux": np.stack(auxs)} if components else {}
+        write_shard(path, np.stack(ins), np.stack(tgs), meta, **extra)
         written.append(path)
         if log:
             log(f"{split} shard {i + 1}/{n_shards}: {shard_size} pairs in {time.perf_counter() - t0:.1f} s -> {path}")
@@ -477,8 +573,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--shard-size", type=int, default=32)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--heldout-first", action="store_true", help="write the held-out shards before the training shards")
+    ap.add_argument(
+        "--components", action="store_true",
+        help="keep the renderer's shading inputs so training draws new water colours per sample (realistic water colours)",
+    )
+    ap.add_argument("--extra-sources", type=Path, action="append", default=[], help="another folder of source images (repeatable)")
     args = ap.parse_args(argv)
-    sources = collect_sources()
+    sources = collect_sources(wallpaper_dirs=tuple(WALLPAPER_DIRS) + tuple(args.extra_sources))
     n_held = sum(split_of(s.key) == "heldout" for s in sources)
     print(f"{len(sources)} source images ({n_held} held out): " + ", ".join(f"{s.kind}:{s.key}" for s in sources[:8]) + " ...", flush=True)
     (args.root).mkdir(parents=True, exist_ok=True)
@@ -500,7 +601,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         order = order[::-1]
     logf = lambda m: print(m, flush=True)  # noqa: E731
     for split, n in order:
-        generate(args.root, split=split, n_shards=n, shard_size=args.shard_size, seed=args.seed, sources=sources, log=logf)
+        generate(args.root, split=split, n_shards=n, shard_size=args.shard_size, seed=args.seed, sources=sources, log=logf, components=args.components)
     return 0
 
 

@@ -29,11 +29,11 @@ import torch
 
 from stillwave.provenance import git_label
 from stillwave.reflect.build import build_net, save_weights
-from stillwave.reflect.net import LAMBDA_NON_WATER, NetConfig, ReflectionUNet, masked_l1
+from stillwave.reflect.net import LAMBDA_NON_WATER, NORM_REF, NetConfig, ReflectionUNet, masked_l1, normalise_pair
 
-from .dataset import PATCH, list_shards, load_shard, random_mask
+from .dataset import PATCH, list_shards, load_components, load_shard, random_colors, random_mask, shade_components_np
 
-__all__ = ["DataPool", "train", "evaluate", "heldout_masks", "water_l1", "main"]
+__all__ = ["DataPool", "train", "evaluate", "evaluate_gain", "predict_pairs", "heldout_masks", "water_l1", "l1_gain", "main"]
 
 
 class DataPool:
@@ -46,6 +46,8 @@ class DataPool:
         self.inputs: list[np.ndarray] = []
         self.targets: list[np.ndarray] = []
         self.sources: list[str] = []
+        self.tcomp: list[np.ndarray | None] = []
+        self.aux: list[np.ndarray | None] = []
 
     def refresh(self) -> int:
         for p in list_shards(self.root, self.split):
@@ -55,30 +57,55 @@ class DataPool:
                 x, y, meta = load_shard(p)
             except (OSError, ValueError, KeyError):
                 continue  # a shard being replaced; next time
+            try:
+                comps = load_components(p)
+            except (OSError, ValueError, KeyError):
+                continue
             self.seen.add(p.name)
             self.inputs.extend(x)
             self.targets.extend(y)
+            self.tcomp.extend(comps[0] if comps is not None else [None] * len(x))
+            self.aux.extend(comps[1] if comps is not None else [None] * len(x))
             self.sources.extend(m.get("source", "") for m in meta)
         return len(self.inputs)
 
     def __len__(self) -> int:
         return len(self.inputs)
 
-    def batch(self, rng: np.random.Generator, n: int, crop: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def batch(
+        self, rng: np.random.Generator, n: int, crop: int, norm_ref: float = 0.0
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(masked input, target, mask) tensors (n, 3|1, crop, crop): random pairs, random crops,
-        horizontal flips and random masks."""
+        horizontal flips and random masks.
+
+        With ``norm_ref`` > 0 (the colour-normalised network): pairs that kept the renderer's
+        components are shaded again with new random water and sky colours (random_colors)
+        and quantised to 8 bits like a photo; the pair is normalised (net.normalise_pair) and
+        both sides are multiplied by one random gain (log-normal, σ 0.3 overall and 0.08 per
+        channel), so the network follows the input's brightness instead of fixing its own."""
         xs, ys, ms = [], [], []
         for _ in range(n):
             i = int(rng.integers(0, len(self.inputs)))
             x, y = self.inputs[i], self.targets[i]
             oy, ox = (int(v) for v in rng.integers(0, PATCH - crop + 1, 2))
-            x, y = x[oy : oy + crop, ox : ox + crop], y[oy : oy + crop, ox : ox + crop]
+            sl = (slice(oy, oy + crop), slice(ox, ox + crop))
+            if norm_ref > 0 and self.tcomp[i] is not None:
+                oc, sh = random_colors(rng)
+                x = np.rint(shade_components_np(self.tcomp[i][sl], self.aux[i][sl], oc, sh) * 255.0).astype(np.uint8)
+            else:
+                x = x[sl]
+            y = y[sl]
             if rng.random() < 0.5:
                 x, y = x[:, ::-1], y[:, ::-1]
             xs.append(x)
             ys.append(y)
             ms.append(random_mask(rng, crop))
-        return _to_tensors(np.stack(xs), np.stack(ys), np.stack(ms))
+        if norm_ref <= 0:
+            return _to_tensors(np.stack(xs), np.stack(ys), np.stack(ms))
+        m = np.stack(ms)
+        xn, yn, _ = normalise_pair(np.stack(xs).astype(np.float32) / 255.0, np.stack(ys).astype(np.float32) / 255.0, m, norm_ref)
+        k = np.exp(rng.normal(0.0, 0.3, (n, 1, 1, 1)) + rng.normal(0.0, 0.08, (n, 1, 1, 3))).astype(np.float32)
+        return _nhwc(xn * k), _nhwc(yn * k), torch.from_numpy(np.ascontiguousarray(m, np.float32))[:, None]
 
 
 def _to_tensors(x8: np.ndarray, y8: np.ndarray, m: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -86,6 +113,10 @@ def _to_tensors(x8: np.ndarray, y8: np.ndarray, m: np.ndarray) -> tuple[torch.Te
     x = torch.from_numpy(np.ascontiguousarray(x8)).permute(0, 3, 1, 2).float().div_(255.0) * m_t
     y = torch.from_numpy(np.ascontiguousarray(y8)).permute(0, 3, 1, 2).float().div_(255.0)
     return x, y, m_t
+
+
+def _nhwc(a: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(np.ascontiguousarray(a, np.float32)).permute(0, 3, 1, 2).contiguous()
 
 
 def heldout_masks(n: int, seed: int = 1234) -> np.ndarray:
@@ -101,17 +132,51 @@ def water_l1(pred: np.ndarray, target: np.ndarray, mask: np.ndarray) -> float:
     return float(np.abs(pred - target)[w].mean())
 
 
+def l1_gain(pred: np.ndarray, target: np.ndarray, mask: np.ndarray) -> float:
+    """Mean over pairs of the water-pixel L1 after each pair's best per-channel gain (least
+    squares), the gain-fitted result clipped to [0, 1]: ../shared/tools/realism_judge.py's
+    ``l1_gain``, which a texture's overall brightness and colour cast do not change (the fit's
+    water colour absorbs them)."""
+    out = []
+    for p, t, m in zip(pred, target, mask):
+        w = m >= 0.5
+        x, r = p[w].astype(np.float64), t[w].astype(np.float64)
+        g = (x * r).sum(0) / np.maximum((x * x).sum(0), 1e-9)
+        out.append(np.abs(np.clip(x * g, 0, 1) - r).mean())
+    return float(np.mean(out))
+
+
 @torch.no_grad()
-def evaluate(net: ReflectionUNet, inputs: np.ndarray, targets: np.ndarray, masks: np.ndarray, batch: int = 8) -> float:
-    """Held-out water-pixel L1 of the network on whole 224×224 pairs (uint8 inputs/targets)."""
+def predict_pairs(net: ReflectionUNet, inputs: np.ndarray, masks: np.ndarray, batch: int = 8) -> np.ndarray:
+    """(N, H, W, 3) float textures of whole pairs (uint8 inputs, float masks), in [0, 1] for
+    the plain network and, for the colour-normalised one, in the input's colours (undone,
+    unbounded above)."""
     was = net.training
     net.eval()
+    ref = float(getattr(net.cfg, "norm_ref", 0.0))
     preds = []
     for i in range(0, len(inputs), batch):
-        x, _, m = _to_tensors(inputs[i : i + batch], targets[i : i + batch], masks[i : i + batch])
-        preds.append(net(x).clamp_(0, 1).permute(0, 2, 3, 1).numpy())
+        x8, m = inputs[i : i + batch], masks[i : i + batch]
+        if ref > 0:
+            x = x8.astype(np.float32) / 255.0
+            xn, _, mx = normalise_pair(x, x, m, ref)
+            y = net(_nhwc(xn)).clamp_(min=0).permute(0, 2, 3, 1).numpy()
+            preds.append(y * (mx / ref)[:, None, None, :])
+        else:
+            x, _, _ = _to_tensors(x8, x8, m)
+            preds.append(net(x).clamp_(0, 1).permute(0, 2, 3, 1).numpy())
     net.train(was)
-    return water_l1(np.concatenate(preds), targets.astype(np.float32) / 255.0, masks)
+    return np.concatenate(preds)
+
+
+def evaluate(net: ReflectionUNet, inputs: np.ndarray, targets: np.ndarray, masks: np.ndarray, batch: int = 8) -> float:
+    """Held-out water-pixel L1 of the network on whole 224×224 pairs (uint8 inputs/targets)."""
+    return water_l1(np.clip(predict_pairs(net, inputs, masks, batch), 0, 1), targets.astype(np.float32) / 255.0, masks)
+
+
+def evaluate_gain(net: ReflectionUNet, inputs: np.ndarray, targets: np.ndarray, masks: np.ndarray, batch: int = 8) -> float:
+    """Held-out :func:`l1_gain` of the network on whole pairs."""
+    return l1_gain(predict_pairs(net, inputs, masks, batch), targets.astype(np.float32) / 255.0, masks)
 
 
 def progress(step: int, steps: int, elapsed_s: float, budget_minutes: float) -> float:
@@ -154,6 +219,9 @@ def plot_curve(log_path: Path, out_png: Path) -> None:
         ax.plot(s[k - 1 :], sm, color="C0", lw=1.5, label=f"training loss, mean of {k}")
     if ev:
         ax.plot([r["step"] for r in ev], [r["heldout_l1"] for r in ev], "o-", color="C3", label="held-out L1 on water")
+        if any("heldout_l1_gain" in r for r in ev):
+            eg = [r for r in ev if "heldout_l1_gain" in r]
+            ax.plot([r["step"] for r in eg], [r["heldout_l1_gain"] for r in eg], "s-", color="C4", label="held-out L1 after best per-channel gain")
         for key, c in (("l1_identity", "C2"), ("l1_blur", "C1")):
             if key in ev[-1]:
                 ax.axhline(ev[-1][key], color=c, ls="--", lw=1, label=f"held-out {key[3:]} baseline")
@@ -174,7 +242,13 @@ def train(args: argparse.Namespace) -> dict:
     run = Path(args.run)
     run.mkdir(parents=True, exist_ok=True)
     ckpt_p, log_p = run / "ckpt.pt", run / "log.jsonl"
-    net = build_net(NetConfig(c1=args.c1, c2=args.c2, c3=args.c3, c4=args.c4))
+    net = build_net(NetConfig(c1=args.c1, c2=args.c2, c3=args.c3, c4=args.c4, norm_ref=args.norm_ref))
+    if args.init and not ckpt_p.is_file():  # fine-tune: start from other weights (same widths)
+        from stillwave.reflect.build import load_net
+
+        init = load_net(args.init)
+        net.load_state_dict(init.state_dict())
+        print(f"initialised from {args.init}", flush=True)
     opt = torch.optim.Adam(net.parameters(), lr=args.lr)
     step, elapsed, samples = 0, 0.0, 0
     rng = np.random.default_rng(args.seed)
@@ -215,7 +289,7 @@ def train(args: argparse.Namespace) -> dict:
                 pool.refresh()
             for g in opt.param_groups:
                 g["lr"] = _lr_at(step, progress(step, args.steps, elapsed, args.budget_minutes), args.lr)
-            x, y, m = pool.batch(rng, args.batch, args.crop)
+            x, y, m = pool.batch(rng, args.batch, args.crop, args.norm_ref)
             pred = net(x)
             loss = masked_l1(pred, y, m, LAMBDA_NON_WATER)
             opt.zero_grad(set_to_none=True)
@@ -232,8 +306,12 @@ def train(args: argparse.Namespace) -> dict:
             if step % args.eval_every == 0 or done:
                 if n_eval:
                     e = {"step": step, "heldout_l1": round(evaluate(net, ev_x, ev_y, ev_m), 6), "elapsed_s": round(elapsed, 1)}
+                    e["heldout_l1_gain"] = round(evaluate_gain(net, ev_x, ev_y, ev_m), 6)
                     log.write(json.dumps(e) + "\n")
-                    print(f"step {step}: loss {loss.item():.4f}, held-out L1 {e['heldout_l1']:.4f}, {elapsed / 60:.1f} min, {len(pool)} pairs", flush=True)
+                    print(
+                        f"step {step}: loss {loss.item():.4f}, held-out L1 {e['heldout_l1']:.4f}, l1_gain {e['heldout_l1_gain']:.4f}, "
+                        f"{elapsed / 60:.1f} min, {len(pool)} pairs", flush=True,
+                    )
                 last = time.time()  # evaluation time is not training time
             if step % args.ckpt_every == 0:
                 save_ckpt()
@@ -244,12 +322,13 @@ def train(args: argparse.Namespace) -> dict:
     if args.export:
         out = Path(args.export)
         heldout = evaluate(net, ev_x, ev_y, ev_m) if n_eval else None
+        heldout_gain = evaluate_gain(net, ev_x, ev_y, ev_m) if n_eval else None
         prov = {
             "command": "python -m stillwave_train.reflect.train " + " ".join(shlex.quote(a) for a in args.argv),
             "commit": git_label(*CODE_PATHS, cwd=REPO_ROOT),
-            "trained": {**result, "batch": args.batch, "crop": args.crop, "lr": args.lr, "loss": f"masked L1, lambda={LAMBDA_NON_WATER}"},
+            "trained": {**result, "batch": args.batch, "crop": args.crop, "lr": args.lr, "loss": f"masked L1, lambda={LAMBDA_NON_WATER}", "norm_ref": args.norm_ref, "init": str(args.init) if args.init else None},
             "dataset": {"root": str(args.data), "train_pairs": len(pool), "heldout_pairs": len(held), "train_sources": len(set(pool.sources)), "heldout_sources": len(set(held.sources))},
-            "heldout_l1_first_pairs": {"n": n_eval, "l1": heldout},
+            "heldout_l1_first_pairs": {"n": n_eval, "l1": heldout, "l1_gain": heldout_gain},
             "torch": torch.__version__,
         }
         meta = save_weights(net.eval(), out, prov)
@@ -282,6 +361,12 @@ def build_argparser() -> argparse.ArgumentParser:
     ap.add_argument("--c2", type=int, default=NetConfig.c2)
     ap.add_argument("--c3", type=int, default=NetConfig.c3)
     ap.add_argument("--c4", type=int, default=NetConfig.c4)
+    ap.add_argument(
+        "--norm-ref", type=float, default=0.0,
+        help=f"> 0: train the colour-normalised network (input water mean per channel = this; {NORM_REF} for the shipped weights) "
+        "on pairs shaded again with realistic water colours; 0: the plain sRGB network",
+    )
+    ap.add_argument("--init", type=Path, default=None, help="start from these weights (same widths) instead of a random initialisation")
     ap.add_argument("--export", type=Path, default=None, help="write the weights (safetensors + provenance JSON) here when stopping")
     return ap
 
