@@ -77,24 +77,61 @@ def test_existing_output_needs_force_or_resume(tmp_path):
     assert (out / "keep.txt").read_text() == "mine"
 
 
-def _mount_tmpfs(path: Path, opts: str) -> bool:
-    path.mkdir(exist_ok=True)
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", opts, "tmpfs", str(path)], capture_output=True)
-    return r.returncode == 0
+def _limit_file_size(nbytes: int):
+    """preexec_fn: every file the child writes stops at ``nbytes`` (EFBIG, as a full disk would
+    stop it with ENOSPC); needs no privileges, and holds for root too."""
+    import resource
+
+    def fn():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (nbytes, nbytes))
+
+    return fn
 
 
-@pytest.mark.parametrize("opts,what", [("size=64k", "full disk"), ("ro,size=1m", "read-only folder")])
-def test_unwritable_or_full_output(tmp_path, opts, what):
-    mnt = tmp_path / "mnt"
-    if not _mount_tmpfs(mnt, opts):
-        pytest.skip(f"cannot mount a tmpfs here to simulate a {what}")
+def _without_dac_override():
+    """preexec_fn for root, who ignores directory permissions: drop CAP_DAC_OVERRIDE and
+    CAP_DAC_READ_SEARCH from the child's bounding set (prctl PR_CAPBSET_DROP), so that at exec it
+    keeps uid 0 (and can read root's own 0700 files, such as the interpreter) but obeys a 0555
+    folder. Linux only."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def fn():
+        for cap in (1, 2):  # CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH
+            if libc.prctl(24, cap, 0, 0, 0) != 0:  # PR_CAPBSET_DROP
+                os._exit(97)
+
+    return fn
+
+
+@pytest.mark.parametrize("what", ["full disk", "read-only folder"])
+def test_unwritable_or_full_output(tmp_path, what):
+    import shutil
+
+    base = tmp_path / "w"
+    base.mkdir()
     try:
         rng = np.random.default_rng(0)
-        Image.fromarray(rng.integers(0, 255, (400, 600, 3), dtype=np.uint8)).save(tmp_path / "p.png")
-        out = mnt / "out"
-        r = _run(tmp_path / "p.png", "-o", out)
+        Image.fromarray(rng.integers(0, 255, (400, 600, 3), dtype=np.uint8)).save(base / "p.png")
+        parent = base / "mnt"
+        parent.mkdir()
+        out = parent / "out"
+        if what == "full disk":
+            pre = _limit_file_size(64 * 1024)
+        else:
+            os.chmod(parent, 0o555)
+            pre = _without_dac_override() if os.geteuid() == 0 else None
+        r = subprocess.run([sys.executable, "-m", "stillwave", "animate", str(base / "p.png"), "-o", str(out)],
+                           capture_output=True, text=True, timeout=300, preexec_fn=pre)
         assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
         assert len([ln for ln in r.stderr.splitlines() if "error" in ln]) == 1, r.stderr
-        assert not out.exists() or not any(out.iterdir())
+        assert not out.exists() or not any(out.iterdir()), sorted(os.listdir(out))
+        if what == "read-only folder":
+            assert not out.exists() and "permission" in r.stderr.lower(), r.stderr
+        else:
+            assert "too large" in r.stderr.lower() or "disk full" in r.stderr.lower() or "no space" in r.stderr.lower(), r.stderr
     finally:
-        subprocess.run(["umount", str(mnt)], capture_output=True)
+        for d, _, _ in os.walk(base):
+            os.chmod(d, 0o755)
+        shutil.rmtree(base, ignore_errors=True)
