@@ -23,6 +23,7 @@ from typing import Any
 from ..errors import InputError, Interrupted
 from ..params import Params
 from ..scene import FIT_BEST_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_STATE_FILE, Scene, as_scene
+from .energy import DETAIL_WEIGHT
 from .search import DEFAULT_OPTIMIZER
 
 __all__ = ["FitSettings", "FitOutput", "FitInterrupted", "fit_scene", "read_log", "scene_images"]
@@ -54,6 +55,14 @@ class FitSettings:
     """VGG16 weights for DISTS: 'auto', 'imagenet' or 'hed'"""
     vgg16: str | None = None
     """torchvision vgg16-397923af.pth to use (true DISTS)"""
+    ranges: str = "full"
+    """box the search explores for the camera (stillwave.fit.priors.SEARCH_RANGES: 'full' or 'authors')"""
+    horizon_prior: float = 0.0
+    """weight of the horizon prior for open water (stillwave.fit.priors; 0: off)"""
+    grid: int | None = None
+    """FFT grid of every energy of the fit (None: the energy variants' own, 128)"""
+    detail_weight: float = DETAIL_WEIGHT
+    """weight of the energy's detail term (stillwave.fit.energy.detail_term; 0: the paper's energy)"""
 
 
 @dataclass(frozen=True)
@@ -93,27 +102,55 @@ def scene_images(scene: Scene):
 
 
 class _Log:
-    """fit.jsonl: one JSON line per iteration, each written with one write() call."""
+    """fit.jsonl, written atomically like every other output: the lines go, one write() call each,
+    to a temporary file beside it (a resumed fit's copy starts with the old log's lines), renamed
+    over fit.jsonl when the fit ends or is interrupted. A fit killed outright (SIGKILL, power cut)
+    leaves fit.jsonl as it was and the temporary ``.fit.*.tmp.jsonl`` behind."""
 
     def __init__(self, path: Path, append: bool):
-        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | (os.O_APPEND if append else os.O_TRUNC), 0o644)
+        import tempfile
+
+        from ..io import _UMASK
+
+        self.path = Path(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=f".tmp{self.path.suffix}", dir=self.path.parent)
+        self.tmp = Path(tmp)
+        os.chmod(self.tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
+        self.fd = fd
+        if append and self.path.is_file():
+            os.write(self.fd, self.path.read_bytes())
 
     def write(self, obj: dict) -> None:
         os.write(self.fd, (json.dumps(obj) + "\n").encode())
 
     def close(self) -> None:
         os.close(self.fd)
+        os.replace(self.tmp, self.path)
 
 
 def read_log(path: Path) -> list[dict]:
-    """The records of a fit.jsonl (up to a line cut by a kill)."""
+    """The records of a fit.jsonl. A line that is not JSON (a log cut by a kill, or damaged) is
+    skipped with a warning naming it; the good lines after it are kept."""
+    import warnings
+
     out = []
+    bad = []
     if path.is_file():
-        for line in path.read_text(encoding="utf-8").splitlines():
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines()):
+            if not line.strip():
+                continue
             try:
-                out.append(json.loads(line))
+                rec = json.loads(line)
             except json.JSONDecodeError:
-                break  # a line cut by a kill: everything before it is good
+                bad.append(i + 1)
+                continue
+            if isinstance(rec, dict):
+                out.append(rec)
+            else:
+                bad.append(i + 1)
+    if bad:
+        warnings.warn(f"{path}: skipped {len(bad)} line(s) that are not JSON records (line {', '.join(map(str, bad[:5]))}"
+                      f"{', ...' if len(bad) > 5 else ''})", RuntimeWarning, stacklevel=2)
     return out
 
 
@@ -129,9 +166,8 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     ``FitSettings(resume=True)``)."""
     from ..io import atomic_write_text
     from .dists import load_backbone
-    from .energy import Energy
     from .report import save_best_png, save_fit_png
-    from .search import FitConfig, estimate_params
+    from .search import FitConfig, estimate_params, make_energy
 
     t_start = time.perf_counter()
     scene = as_scene(scene)
@@ -154,10 +190,12 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     optimizer = settings.optimizer
     config = FitConfig(optimizer=optimizer, budget_seconds=settings.budget_seconds, max_evals=settings.max_evals,
                        seed=settings.seed + (evals0 if settings.resume else 0), variant=settings.energy,
-                       colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share)
+                       colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share,
+                       ranges=settings.ranges, horizon_weight=settings.horizon_prior, grid=settings.grid,
+                       detail_weight=settings.detail_weight)
     backbone = load_backbone(settings.backbone, vgg16_path=settings.vgg16)
-    cheap = Energy(images, config.variant, backbone=backbone)
-    full = Energy(images, "full", backbone=backbone)
+    cheap = make_energy(images, config.variant, config, backbone)
+    full = make_energy(images, "full", config, backbone)
     log = _Log(scene.file(FIT_LOG_FILE), append=settings.resume)
     bar = None
     if progress:
