@@ -41,6 +41,7 @@ def machine() -> dict:
 
 
 def timed(fn, *, warmup: int = 1, runs: int = 5) -> dict:
+    runs = max(int(runs), MIN_RUNS)
     for _ in range(warmup):
         fn()
     ts, cs = [], []
@@ -55,6 +56,27 @@ def timed(fn, *, warmup: int = 1, runs: int = 5) -> dict:
         "median_s": statistics.median(ts), "min_s": min(ts), "max_s": max(ts),
         "median_cpu_s": statistics.median(cs), "runs": runs,
     }
+
+
+#: the fewest runs behind any figure a bench reports (issue 18: no single-run or median-of-2 figures)
+MIN_RUNS = 3
+
+
+def spread(values) -> dict:
+    """Median and spread of repeated measurements: {median, min, max, rel_spread, n, values}.
+
+    rel_spread = (max - min) / median. Refuses fewer than MIN_RUNS values: a figure needs its spread."""
+    vals = [float(v) for v in values]
+    if len(vals) < MIN_RUNS:
+        raise ValueError(f"{len(vals)} run(s): a reported figure needs at least {MIN_RUNS}")
+    med = statistics.median(vals)
+    return {"median": med, "min": min(vals), "max": max(vals),
+            "rel_spread": (max(vals) - min(vals)) / med if med else None, "n": len(vals), "values": vals}
+
+
+def repeat(fn, runs: int = MIN_RUNS) -> list:
+    """fn() called ``runs`` times (at least MIN_RUNS); its results in order."""
+    return [fn() for _ in range(max(int(runs), MIN_RUNS))]
 
 
 def peak_rss_mb() -> float:

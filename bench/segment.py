@@ -1,18 +1,26 @@
-"""Benchmark of the water segmentation (issue 4). The last line printed is one JSON object.
+"""Benchmark of the water segmentation (issues 4 and 15). The last line printed is one JSON object.
 
-    python bench/segment.py [--n-synthetic 40] [--runs 2] [--skip-timing]
+    python bench/segment.py [--n-synthetic 40] [--runs 3] [--skip-timing] [--backend-ratio]
 
 - iou_synthetic: mean IoU (mask >= 128 vs label) of the full pipeline on held-out synthetic
   composites: rendered by stillwave.render under sky/shore photos that no training
   composite used (the training script's held-out split, same seeds); where the sky photo
   shows water of its own (original model, P >= 0.1) the pixels are ignored, as in training.
-- iou_photos: mean IoU on the development photos with hand-drawn masks (bench/segment_masks.json;
-  the photos themselves stay in ../shared/photos and are held out of training).
-- the same two numbers for the original ADE20K model (water + sea), where ../shared has it.
+- iou_photos_mean / iou_photos_min (iou_photos: the mean, its name before issue 15): IoU on
+  every water photo of ../shared/photos against hand-drawn polygons (bench/segment_masks.json:
+  water, not_water, and ignored regions and bands where the truth cannot be drawn; the photos
+  stay in ../shared). Four of them (data.EVAL_PHOTOS) were never trained on; the others were
+  training photos (pseudo-labels where the original model was sure, composite backgrounds).
+- iou_authors_mean / iou_authors_min: IoU against the paper authors' own masks of the five
+  scenes in ../shared/authors-demo (evaluation only; skipped, saying why, when it is absent).
+- the same numbers for the original ADE20K model (water + sea), where ../shared has it.
+- --max-edge PX: the framework's finest level (default PatchSettings', 2048).
 - seconds_4032x3024 / peak_rss_mb_4032x3024: one 4032x3024 photo through the whole
   pipeline in a fresh process (model loaded, exported to ONNX and warmed up first, timed
-  apart as warmup_seconds_4032x3024; the median of --runs runs;
+  apart as warmup_seconds_4032x3024; the median of --runs runs (at least 3), with the spread;
   the peak RSS is that process's maximum resident set, model and photo included).
+- backend_cpu_ratio (--backend-ratio): CPU seconds per 512x512 patch of eager PyTorch
+  (channels_last) over ONNX Runtime's, each the median of 3 runs in one fresh process.
 - importer_agreement: share of pixels where the rebuilt ADE20K network's class map equals
   the TFLite runtime's, over the development photos (needs ai-edge-litert).
 """
@@ -33,10 +41,11 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 sys.path.insert(0, str(REPO / "bench"))
-from _common import peak_rss_mb  # noqa: E402
+from _common import MIN_RUNS, peak_rss_mb, spread  # noqa: E402
 SHARED = REPO / ".." / "shared"
 TFLITE = SHARED / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
 PHOTOS = SHARED / "photos"
+AUTHORS = SHARED / "authors-demo"
 
 
 def iou(pred: np.ndarray, gt: np.ndarray) -> float:
@@ -78,9 +87,25 @@ def heldout_composites(n: int, held_names: list[str] | None):
         yield make_composite(skies[k], rng, 384, objects=obj, sky_water=water[str(held[k])])
 
 
-def hand_masks():
+def hand_mask(r: dict, shape: tuple[int, int]) -> np.ndarray:
+    """One photo's label from its polygons (bench/segment_masks.json): 1 inside the 'water'
+    polygons, 0 inside 'not_water' ones, 255 (not scored) inside 'ignore' ones and within
+    width/2 of each 'ignore_lines' polyline ([width, [[x, y], ...]])."""
     import cv2
 
+    m = np.zeros(shape, np.uint8)
+    for poly in r["water"]:
+        cv2.fillPoly(m, [np.array(poly, np.int32)], 1)
+    for poly in r["not_water"]:
+        cv2.fillPoly(m, [np.array(poly, np.int32)], 0)
+    for poly in r.get("ignore", []):
+        cv2.fillPoly(m, [np.array(poly, np.int32)], 255)
+    for width, line in r.get("ignore_lines", []):
+        cv2.polylines(m, [np.array(line, np.int32)], False, 255, int(width))
+    return m
+
+
+def hand_masks():
     from stillwave.io import load_photo
 
     spec = json.loads((REPO / "bench" / "segment_masks.json").read_text())
@@ -89,21 +114,43 @@ def hand_masks():
         if not f.is_file():
             continue
         photo = load_photo(f)
-        m = np.zeros(photo.shape[:2], np.uint8)
-        for poly in r["water"]:
-            cv2.fillPoly(m, [np.array(poly, np.int32)], 1)
-        for poly in r["not_water"]:
-            cv2.fillPoly(m, [np.array(poly, np.int32)], 0)
-        yield name, photo, m
+        if [photo.shape[1], photo.shape[0]] != r["size"]:
+            raise SystemExit(f"{name} is {photo.shape[1]}x{photo.shape[0]}, its polygons were drawn on {r['size']}")
+        yield name, photo, hand_mask(r, photo.shape[:2])
 
 
-def score(net, comps, photos) -> dict:
-    from stillwave.segment.infer import NetPredictor, water_probability
+def authors_masks():
+    """The paper authors' own masks of the five scenes in ../shared/authors-demo (their public
+    demo: for evaluation only, read from there, never copied). -> (scene, photo, label)."""
+    import cv2
 
+    from stillwave.io import load_photo
+
+    for d in sorted(p for p in AUTHORS.iterdir() if p.is_dir()):
+        f, mf = d / "org1.jpg", d / "msk.png"
+        if not (f.is_file() and mf.is_file()):
+            continue
+        photo = load_photo(f)  # EXIF orientation applied (10a), as the authors' mask is
+        m = cv2.imread(str(mf), cv2.IMREAD_GRAYSCALE)
+        if m.shape != photo.shape[:2]:
+            m = cv2.resize(m, (photo.shape[1], photo.shape[0]), interpolation=cv2.INTER_NEAREST)
+        yield d.name, photo, (m >= 128).astype(np.uint8)
+
+
+def score(net, comps, photos, authors=(), settings=None) -> dict:
+    from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
+
+    st = settings or PatchSettings()
     pred = NetPredictor(net)
-    syn = [iou(water_probability(img, pred).mask, lab) for img, lab in comps]
-    ph = {name: iou(water_probability(photo, pred).mask, m) for name, photo, m in photos}
-    return {"synthetic": syn, "photos": ph}
+    syn = [iou(water_probability(img, pred, settings=st).mask, lab) for img, lab in comps]
+    ph = {name: iou(water_probability(photo, pred, settings=st).mask, m) for name, photo, m in photos}
+    au = {name: iou(water_probability(photo, pred, settings=st).mask, m) for name, photo, m in authors}
+    return {"synthetic": syn, "photos": ph, "authors": au}
+
+
+def _mean_min(d: dict) -> tuple[float | None, float | None]:
+    v = list(d.values())
+    return (float(np.mean(v)), float(np.min(v))) if v else (None, None)
 
 
 def importer_agreement() -> dict | None:
@@ -153,16 +200,44 @@ def _timing_child(photo_path: str, runs: int) -> None:
                       "peak_rss_mb": peak_rss_mb()}))
 
 
+def _backend_child(runs: int) -> None:
+    from stillwave.segment.build import build_water
+    from stillwave.segment.infer import NetPredictor
+
+    rng = np.random.default_rng(0)
+    batch = rng.integers(0, 255, (4, 512, 512, 3), dtype=np.uint8)
+    out = {}
+    for backend in ("torch", "onnxruntime"):
+        pred = NetPredictor(build_water(), backend=backend)
+        pred(batch[:1])  # warm-up (export, sessions)
+        cpu, wall = [], []
+        for _ in range(max(runs, MIN_RUNS)):
+            t, c = time.perf_counter(), time.process_time()
+            pred(batch)
+            wall.append((time.perf_counter() - t) / len(batch))
+            cpu.append((time.process_time() - c) / len(batch))
+        out[backend] = {"cpu_s_per_patch": spread(cpu), "wall_s_per_patch": spread(wall), "threads": pred.threads}
+    out["cpu_ratio_torch_over_onnxruntime"] = out["torch"]["cpu_s_per_patch"]["median"] / out["onnxruntime"]["cpu_s_per_patch"]["median"]
+    out["loadavg"] = os.getloadavg()[0]
+    print(json.dumps(out))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--n-synthetic", type=int, default=40)
-    ap.add_argument("--runs", type=int, default=2)
+    ap.add_argument("--runs", type=int, default=MIN_RUNS)
+    ap.add_argument("--backend-ratio", action="store_true", help="only time the torch and onnxruntime backends per patch")
     ap.add_argument("--skip-timing", action="store_true")
     ap.add_argument("--skip-baseline", action="store_true")
+    ap.add_argument("--max-edge", type=int, default=None,
+                    help="the framework's finest level (default: PatchSettings' default, 2048)")
     ap.add_argument("--_time", dest="time_photo", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.time_photo is not None:
         _timing_child(a.time_photo, a.runs)
+        return 0
+    if a.backend_ratio:
+        _backend_child(a.runs)
         return 0
 
     import torch
@@ -174,21 +249,37 @@ def main() -> int:
     rec = json.loads(WATER_RECORD.read_text()) if WATER_RECORD.is_file() else {}
     comps = list(heldout_composites(a.n_synthetic, rec.get("heldout_sky_photos")))
     photos = list(hand_masks())
+    authors = list(authors_masks()) if AUTHORS.is_dir() else []
+    from stillwave.segment.infer import PatchSettings
+
+    st = PatchSettings(max_edge=a.max_edge) if a.max_edge else PatchSettings()
     res: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
                              "loadavg_start": os.getloadavg()[0]}}
     res["weights"] = {"sha256": rec.get("sha256"), "steps": rec.get("steps"), "git_commit": rec.get("git_commit")}
-    ours = score(build_water(), comps, photos)
+    res["max_edge"] = st.max_edge
+    ours = score(build_water(), comps, photos, authors, st)
     res["iou_synthetic"] = float(np.mean(ours["synthetic"])) if comps else None
     res["iou_synthetic_min"] = float(np.min(ours["synthetic"])) if comps else None
-    res["iou_photos"] = float(np.mean(list(ours["photos"].values()))) if ours["photos"] else None
+    res["iou_photos_mean"], res["iou_photos_min"] = _mean_min(ours["photos"])
+    res["iou_photos"] = res["iou_photos_mean"]  # the name before issue 15
     res["iou_photos_each"] = ours["photos"]
     res["photo_masks"] = "hand-drawn polygons, bench/segment_masks.json"
+    if authors:
+        res["iou_authors_mean"], res["iou_authors_min"] = _mean_min(ours["authors"])
+        res["iou_authors_each"] = ours["authors"]
+        res["authors_masks"] = "the paper authors' own masks, ../shared/authors-demo (evaluation only)"
+    else:
+        res["iou_authors_mean"] = res["iou_authors_min"] = None
+        res["iou_authors_skipped"] = f"{AUTHORS.resolve()} is not here (the development share only): no authors' masks"
     res["n_synthetic"] = len(comps)
     if TFLITE.is_file() and not a.skip_baseline:
-        base = score(build_water_from_tflite(TFLITE), comps, photos)
+        base = score(build_water_from_tflite(TFLITE), comps, photos, authors, st)
         res["ade20k_iou_synthetic"] = float(np.mean(base["synthetic"])) if comps else None
         res["ade20k_iou_photos"] = float(np.mean(list(base["photos"].values()))) if base["photos"] else None
         res["ade20k_iou_photos_each"] = base["photos"]
+        if authors:
+            res["ade20k_iou_authors_mean"], res["ade20k_iou_authors_min"] = _mean_min(base["authors"])
+            res["ade20k_iou_authors_each"] = base["authors"]
         agree = importer_agreement()
         if agree:
             res["importer_agreement"] = agree["mean"]
@@ -203,6 +294,7 @@ def main() -> int:
             t = json.loads(out.stdout.strip().splitlines()[-1])
             res["seconds_4032x3024"] = float(np.median(t["seconds"]))
             res["seconds_4032x3024_runs"] = t["seconds"]
+            res["seconds_4032x3024_spread"] = spread(t["seconds"])
             res["cpu_seconds_4032x3024_runs"] = t["cpu_seconds"]  # both threads together
             res["loadavg_during_timing"] = t["loadavg"]
             res["backend_4032x3024"] = f"{t['backend']}, {t['threads']} threads"

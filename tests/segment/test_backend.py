@@ -79,3 +79,16 @@ def test_exported_graph_is_lean(tmp_path):
 def test_unknown_backend_is_rejected(shipped):
     with pytest.raises(ValueError):
         NetPredictor(shipped, backend="tensorrt")
+
+
+def test_auto_says_when_it_falls_back_to_torch(shipped, monkeypatch, recwarn):
+    import stillwave.segment.infer as infer
+
+    monkeypatch.setattr(infer, "onnxruntime_available", lambda: False)
+    with pytest.warns(RuntimeWarning, match="onnxruntime is not installed"):
+        assert NetPredictor(shipped).backend == "torch"
+    NetPredictor(shipped, backend="torch")  # asked for: no warning
+    monkeypatch.undo()
+    recwarn.clear()
+    assert NetPredictor(shipped).backend == "onnxruntime"
+    assert not [w for w in recwarn if "not installed" in str(w.message)]

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -41,8 +42,12 @@ class PatchSettings:
     """a patch is segmented again where some pixel's probability changed by more than this"""
     min_changed: int = 1
     """a patch is segmented again if at least this many of its pixels changed (1: the paper's rule)"""
-    max_edge: int = 4096
-    """the finest level's longest edge is at most this (4K); the guided filter does the rest"""
+    max_edge: int = 2048
+    """the finest level's longest edge is at most this; the guided filter does the rest. The
+    paper goes on to 4K; here 2048 (issue 15): on 512x512 patches of a 4K level the network sees
+    a patch of blue sky or a glacier's snow without its context and calls it water, and the
+    maximum over levels keeps that (authors' scene 8_3: 0.52 at 4096, 0.65 at 2048; no scene of
+    the 18 measured got worse, docs/SEGMENT.md)"""
     batch: int = 4
     """patches per network call"""
     gf_radius: int = 8
@@ -289,6 +294,9 @@ class NetPredictor:
         self.torch = torch
         if backend == "auto":
             backend = "onnxruntime" if onnxruntime_available() else "torch"
+            if backend == "torch":
+                warnings.warn("onnx or onnxruntime is not installed: segmenting with eager PyTorch, which takes several "
+                              "times the CPU (pip install onnx onnxruntime)", RuntimeWarning, stacklevel=2)
         if backend not in ("onnxruntime", "torch"):
             raise ValueError(f"unknown backend {backend!r} (onnxruntime, torch, auto)")
         self.backend = backend
