@@ -60,6 +60,8 @@ class AnimateSettings:
     """frames per second"""
     sets: tuple[str, ...] = ()
     """NAME=VALUE edits of the fitted parameters before rendering"""
+    balls: tuple = ()
+    """beach balls (render.balls.Ball) on the water of the loop and the viewer, stored in scene.json"""
     viewer: bool = True
     """also write viewer.html"""
     resume: bool = False
@@ -86,6 +88,15 @@ class AnimateOutput:
         return {"out": str(self.out), "seconds": round(self.seconds, 2),
                 "stages": {k: round(v, 2) for k, v in self.stages.items()},
                 "energy": fit.get("energy"), "water_fraction": self.scene.water_fraction}
+
+
+def _store_balls(scene: Scene, balls, params) -> None:
+    """Check that every ball is on the water (InputError) and store them in scene.json."""
+    from .render.balls import check_balls_on_water
+    from .render.camera import Camera
+
+    check_balls_on_water(balls, scene.mask(), Camera.from_params(params, scene.size[0] / scene.size[1]))
+    scene.set_balls(balls)
 
 
 def _video_ok(path: Path, n_frames: int, size: tuple[int, int] | None) -> bool:
@@ -206,12 +217,14 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         video = scene.file(VIDEO_FILE)
         banner("render", f"{size[0]}x{size[1]}, {n_frames} frames -> {video}")
         t = time.perf_counter()
-        if s.resume and not s.sets and _video_ok(video, n_frames, size):
+        if s.resume and not s.sets and not s.balls and _video_ok(video, n_frames, size):
             say("  kept loop.mp4")
         else:
             if not scene.params():
                 say("note: no fitted parameters in the scene (run `stillwave fit`); using the defaults")
             params = parse_set_args(list(s.sets), scene_params(scene, 0))
+            if s.balls:
+                _store_balls(scene, s.balls, params)
             render_video(scene, video, VideoSettings(size=size, seconds=s.seconds, fps=s.fps, seed=s.seed),
                          params=params, progress=progress is not None, notify=say)
         times["render"] = time.perf_counter() - t

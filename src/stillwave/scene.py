@@ -185,6 +185,24 @@ class Scene:
             self.record("params", source=source)
         self.save()
 
+    # --- objects on the water (render.balls) ------------------------------------------------
+    def balls(self) -> list:
+        """The beach balls `render`, `view` and the viewer draw (render.balls.Ball), [] for none."""
+        from .render.balls import Ball
+
+        obj = self.meta.get("balls") or []
+        if not isinstance(obj, list):
+            raise InputError(f"{self.root / SCENE_FILE}: 'balls' must be a list")
+        return [Ball.from_json(b) for b in obj]
+
+    def set_balls(self, balls: Sequence) -> None:
+        """Store the beach balls (render.balls.Ball; an empty list removes them)."""
+        if balls:
+            self.meta["balls"] = [b.to_json() for b in balls]
+        else:
+            self.meta.pop("balls", None)
+        self.save()
+
     # --- the fit's summary ----------------------------------------------------------------
     @property
     def water_fraction(self) -> float | None:

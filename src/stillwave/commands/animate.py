@@ -38,6 +38,9 @@ def register(sub) -> None:
     p.add_argument("--seconds", type=float, default=8.0, help="loop length (default 8)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="edit a fitted parameter before rendering (repeatable)")
+    p.add_argument("--ball", action="append", default=[], metavar="U,V[,RADIUS[,COLOUR]]",
+                   help="a beach ball floating on the water at photo point U,V (0..1, on the water), RADIUS metres "
+                        "(default 0.5), COLOUR #rrggbb or a name (default #e8312a); repeatable; stored in scene.json")
     p.add_argument("--no-viewer", action="store_true", help="do not write viewer.html")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--force", action="store_true", help="start over in an existing OUT")
@@ -47,6 +50,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..pipeline import AnimateSettings, animate
+    from ..render.balls import parse_ball
     from ..render.video import parse_size
 
     if args.example:
@@ -60,6 +64,7 @@ def run(args) -> int:
     settings = AnimateSettings(
         mask=args.mask, seed=args.seed, budget_seconds=args.budget_seconds, max_evals=args.max_evals,
         size=parse_size(args.size) if args.size else None, seconds=args.seconds, fps=args.fps, sets=tuple(args.set),
+        balls=tuple(parse_ball(b) for b in args.ball),
         viewer=not args.no_viewer, resume=args.resume, force=args.force,
     )
     try:

@@ -38,6 +38,11 @@ def register(sub) -> None:
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     p.add_argument("--size", metavar="WxH", help="output size (default: the photo's, longest side at most 1920); another aspect is centre-cropped")
     p.add_argument("--time", type=float, default=0.0, help="time of a .png still, in seconds (default 0)")
+    p.add_argument("--ball", action="append", default=[], metavar="U,V[,RADIUS[,COLOUR]]",
+                   help="a beach ball floating on the water at photo point U,V (0..1, on the water), RADIUS metres "
+                        "(default 0.5), COLOUR #rrggbb or a name (default #e8312a); repeatable; replaces the "
+                        "scene's balls in scene.json (which `view` shows too)")
+    p.add_argument("--no-balls", action="store_true", help="remove the scene's balls (scene.json) before rendering")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_param_options(p)
     add_render_settings(p)
@@ -59,6 +64,18 @@ def run(args) -> int:
         raise InputError("--seconds and --fps must be positive")
     scene = Scene.open(args.scene)
     params = chosen_params(scene, args.params, args.set, args.index, quiet=args.quiet)
+    if args.ball and args.no_balls:
+        raise InputError("give --ball or --no-balls, not both")
+    if args.ball or args.no_balls:
+        from ..render.balls import check_balls_on_water, parse_ball
+        from ..render.camera import Camera
+        from ..render.output import scene_params
+
+        balls = tuple(parse_ball(b) for b in args.ball)
+        cam = Camera.from_params(params if params is not None else scene_params(scene, args.index),
+                                 scene.size[0] / scene.size[1])
+        check_balls_on_water(balls, scene.mask(), cam)
+        scene.set_balls(balls)
     common = dict(size=parse_size(args.size) if args.size else None, seconds=args.seconds, index=args.index,
                   grid=args.grid, spectrum=args.spectrum, seed=args.seed, march_steps=args.march_steps,
                   fresnel=args.fresnel)

@@ -32,6 +32,8 @@ _EXPORTS = {
     "scratch": ".frames",
     "FULL_WINDOW": ".frames",
     "Camera": ".camera",
+    "Ball": ".balls",
+    "parse_ball": ".balls",
     "horizon_v": ".camera",
     "SurfacePyramid": ".ocean",
     "gaussian_noise": ".ocean",

@@ -20,11 +20,12 @@ import numpy as np
 from ..masks import WATER_THRESHOLD
 from ..params import Params
 from .camera import Camera, march_map, wall_footings
+from .balls import Ball, balls_array, check_balls_on_water
 from .kernel import (
-    FRESNEL_MODES, FrameBatch, SceneArrays, ShadeOptions, Surfaces, row_stride, sample_backdrop, shade_components,
-    shade_frames, wall_reach,
+    FRESNEL_MODES, FrameBatch, SceneArrays, ShadeOptions, Surfaces, ball_states, row_stride, sample_backdrop,
+    shade_components, shade_frames, wall_reach,
 )
-from .layout import COMP_ALPHA, COMP_FRESNEL, N_COMPONENTS, PHOTO, SH, TEX, pyramid_layout
+from .layout import BALL_SIZE, COMP_ALPHA, COMP_FRESNEL, N_COMPONENTS, PHOTO, SH, TEX, pyramid_layout
 from .ocean import SurfacePyramid, fields_and_mips_batch, ocean_fields, packed_spectra_batch
 from .shading import REFLECT_SH_WEIGHT, REFLECT_TEXTURE_WEIGHT
 from .spectrum import SPECTRA
@@ -190,7 +191,8 @@ def scratch(name: str, shape: tuple, dtype) -> np.ndarray:
     return a
 
 
-def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: SceneImages, settings: RenderSettings):
+def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: SceneImages, settings: RenderSettings,
+             balls: Sequence[Ball] = ()):
     b = len(params_list)
     times = np.broadcast_to(np.asarray(t, dtype=np.float64), (b,))
     grid = settings.grid
@@ -216,7 +218,11 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
     patches = np.array([p.patch_size for p in params_list], dtype=np.float64)
     shc = np.stack([p.sh for p in params_list])
     ocs = np.stack([p.water_color for p in params_list])
-    return FrameBatch(cams, reach, shc, ocs), Surfaces(pyr, offsets, nlev, grid, patches, lams)
+    states = np.zeros((b, len(balls), BALL_SIZE))
+    if len(balls):
+        inp = balls_array(balls, [Camera.from_params(p, images.aspect) for p in params_list])
+        ball_states(inp, pyr, offsets, grid, patches, lams, states)
+    return FrameBatch(cams, reach, shc, ocs, states), Surfaces(pyr, offsets, nlev, grid, patches, lams)
 
 
 def _backdrop(images: SceneImages, window: Sequence[float], w: int, h: int) -> np.ndarray:
@@ -249,11 +255,11 @@ def _size(size: tuple[int, int] | None, images: SceneImages) -> tuple[int, int]:
     return w, h
 
 
-def _shade(images, params_list, t, window, settings, frames, comps) -> None:
+def _shade(images, params_list, t, window, settings, frames, comps, balls=()) -> None:
     """One shade_frames call over all sets: the (B, h, w, 3) uint8 frames, or (frames None) the
-    (B, h, w, N_COMPONENTS) float32 components."""
+    (B, h, w, N_COMPONENTS) float32 components (without balls)."""
     h, w = (frames if frames is not None else comps).shape[1:3]
-    batch, surfaces = _prepare(params_list, t, images, settings)
+    batch, surfaces = _prepare(params_list, t, images, settings, balls)
     mode = 0 if frames is not None else 1
     if frames is None:
         frames = np.empty((1, 1, 1, 3), dtype=np.uint8)
@@ -272,13 +278,19 @@ def render_batch(
     size: tuple[int, int] | None = (256, 256),
     window: Sequence[float] = FULL_WINDOW,
     settings: RenderSettings = RenderSettings(grid=256),
+    balls: Sequence[Ball] = (),
 ) -> np.ndarray:
-    """(B, h, w, 3) uint8 sRGB frames, one per parameter set (t may be one time or one per set)."""
+    """(B, h, w, 3) uint8 sRGB frames, one per parameter set (t may be one time or one per set).
+    ``balls``: beach balls floating on the water (render.balls.Ball; InputError for one placed
+    off the water)."""
     if len(params_list) == 0:
         raise ValueError("render_batch needs at least one parameter set")
+    balls = tuple(balls)
+    if balls:
+        check_balls_on_water(balls, images.mask)
     w, h = _size(size, images)
     out = np.empty((len(params_list), h, w, 3), dtype=np.uint8)
-    _shade(images, params_list, t, window, settings, out, None)
+    _shade(images, params_list, t, window, settings, out, None, balls)
     return out
 
 
@@ -290,9 +302,11 @@ def render_frame(
     size: tuple[int, int] | None = None,
     window: Sequence[float] = FULL_WINDOW,
     settings: RenderSettings = RenderSettings(),
+    balls: Sequence[Ball] = (),
 ) -> np.ndarray:
     """(h, w, 3) uint8 sRGB frame at time t (seconds); size defaults to the images' own."""
-    return render_batch(images, [params], t, size=_size(size, images), window=window, settings=settings)[0]
+    return render_batch(images, [params], t, size=_size(size, images), window=window, settings=settings,
+                        balls=balls)[0]
 
 
 def render_components(

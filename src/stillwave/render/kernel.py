@@ -23,7 +23,10 @@ from .layout import (
     CAM_UX, CAM_UY, CAM_UZ, COMP_ALPHA, COMP_FRESNEL, COMP_PHOTO, COMP_SH, COMP_TEX, FIELD_DX, FIELD_DZ, FIELD_ETA,
     FIELD_SX, FIELD_SZ, N_COMPONENTS, N_FIELDS, N_SCRATCH, S_ALPHA, S_DX, S_DY, S_DZ, S_FRESNEL, S_INV_DY, S_LOD,
     S_PX, S_PY, S_PZ, S_RX, S_RY, S_RZ, S_TU, S_TV, S_X, S_Z,
+    BALL_CB, BALL_CG, BALL_CR, BALL_NX, BALL_NY, BALL_NZ, BALL_R, BALL_X, BALL_Y, BALL_Z, S_BALL_I, S_BALL_T,
+    S_REFR_B, S_REFR_G, S_REFR_R, S_REFR_W,
 )
+from .balls import BALL_CAP, BALL_FLOAT, BALL_GORES, BALL_WHITE, UNDERWATER_LENGTH
 from .shading import SCHLICK_F0, SH_C0, SH_C1, REFLECT_TEXTURE_WEIGHT, WATER_IOR
 
 MAX_DISTANCE = 20000.0  # metres; farther water is left to the photo
@@ -302,6 +305,106 @@ def reflect_lookup(cam, mmap, reach, px, py, pz, rx, ry, rz, steps):
     return _clamp01(u0), _clamp01(v0), False
 
 
+# --- objects on the water (render.balls; paper §6, Fig. 9a; viewer/glsl/balls.glsl.js) ---------
+
+@nb.njit(cache=True, error_model="numpy", fastmath=True)
+def ball_states(inp, pyr, offsets, grid, patches, lams, out):
+    """out (B, K, BALL_SIZE): each ball's state in each frame (layout.BALL_*) from inp (B, K, 6)
+    (balls.balls_array: anchor x, z, radius, colour): the centre is the anchor carried by the
+    horizontal displacement at the anchor, BALL_FLOAT radii above the height there; the up
+    axis is the surface normal there (level 0, bilinear: the viewer's sampleSurface(anchor, 0))."""
+    for fi in range(inp.shape[0]):
+        data = pyr[fi]
+        icell = grid / patches[fi]
+        lam = lams[fi]
+        for k in range(inp.shape[1]):
+            ax = inp[fi, k, 0]
+            az = inp[fi, k, 1]
+            rad = inp[fi, k, 2]
+            ddx, eta, ddz = _bilinear3(data, offsets[0], grid, icell, ax, az, FIELD_DX, FIELD_ETA, FIELD_DZ)
+            _, sx, sz = _bilinear3(data, offsets[0], grid, icell, ax, az, FIELD_ETA, FIELD_SX, FIELD_SZ)
+            out[fi, k, BALL_X] = ax + lam * ddx
+            out[fi, k, BALL_Y] = eta + BALL_FLOAT * rad
+            out[fi, k, BALL_Z] = az + lam * ddz
+            out[fi, k, BALL_R] = rad
+            out[fi, k, BALL_CR] = inp[fi, k, 3]
+            out[fi, k, BALL_CG] = inp[fi, k, 4]
+            out[fi, k, BALL_CB] = inp[fi, k, 5]
+            inv = 1.0 / math.sqrt(sx * sx + 1.0 + sz * sz)
+            out[fi, k, BALL_NX] = -sx * inv
+            out[fi, k, BALL_NY] = inv
+            out[fi, k, BALL_NZ] = -sz * inv
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
+def _hit_balls(balls, ox, oy, oz, dx, dy, dz, tmin):
+    """Nearest hit (t > tmin) of the ray o + t d (|d| = 1) with any ball: (t, index), (-1, -1) if none."""
+    best = -1.0
+    which = -1
+    for i in range(balls.shape[0]):
+        rad = balls[i, BALL_R]
+        if rad <= 0.0:
+            continue
+        ocx = ox - balls[i, BALL_X]
+        ocy = oy - balls[i, BALL_Y]
+        ocz = oz - balls[i, BALL_Z]
+        bq = ocx * dx + ocy * dy + ocz * dz
+        cq = ocx * ocx + ocy * ocy + ocz * ocz - rad * rad
+        disc = bq * bq - cq
+        if disc < 0.0:
+            continue
+        sq = math.sqrt(disc)
+        t = -bq - sq
+        if t <= tmin:
+            t = -bq + sq
+        if t > tmin and (best < 0.0 or t < best):
+            best = t
+            which = i
+    return best, which
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
+def _ball_shade(balls, i, px, py, pz, sh):
+    """The colour (r, g, b) in [0, 1] of ball i at its surface point p: striped albedo in the
+    ball's tilted frame times the SH light's Lambertian irradiance / pi at the world normal."""
+    rad = balls[i, BALL_R]
+    nx = (px - balls[i, BALL_X]) / rad
+    ny = (py - balls[i, BALL_Y]) / rad
+    nz = (pz - balls[i, BALL_Z]) / rad
+    inv = 1.0 / math.sqrt(nx * nx + ny * ny + nz * nz)
+    nx *= inv
+    ny *= inv
+    nz *= inv
+    # the ball's frame: the rotation taking its up axis (a, b, c) to +y (Rodrigues, k = up x y)
+    a = balls[i, BALL_NX]
+    b = balls[i, BALL_NY]
+    c = balls[i, BALL_NZ]
+    kv = (a * nz - c * nx) / (1.0 + b)
+    lx = nx * b - a * ny - c * kv
+    ly = ny * b + a * nx + c * nz
+    lz = nz * b - c * ny + a * kv
+    gore = math.floor((math.atan2(lz, lx) + math.pi) / (2.0 * math.pi) * BALL_GORES)
+    white = gore - 2.0 * math.floor(gore * 0.5) > 0.5 or abs(ly) > BALL_CAP
+    k1 = (2.0 / 3.0) * SH_C1
+    out0 = SH_C0 * sh[0, 0] + k1 * (nz * sh[1, 0] + nx * sh[2, 0] + ny * sh[3, 0])
+    out1 = SH_C0 * sh[0, 1] + k1 * (nz * sh[1, 1] + nx * sh[2, 1] + ny * sh[3, 1])
+    out2 = SH_C0 * sh[0, 2] + k1 * (nz * sh[1, 2] + nx * sh[2, 2] + ny * sh[3, 2])
+    if white:
+        out0 *= BALL_WHITE
+        out1 *= BALL_WHITE
+        out2 *= BALL_WHITE
+    else:
+        out0 *= balls[i, BALL_CR]
+        out1 *= balls[i, BALL_CG]
+        out2 *= balls[i, BALL_CB]
+    return _clamp01(out0), _clamp01(out1), _clamp01(out2)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=True)
+def _to_u8(x):
+    return np.uint8(min(255.0, max(0.0, x * 255.0 + 0.5)))
+
+
 @nb.njit(cache=True, error_model="numpy", fastmath=True)
 def wall_reach(cams, footings, map_width, out):
     """out[i]: an upper bound of the distance from camera i's foot to any wall foot its march can
@@ -403,6 +506,7 @@ class FrameBatch(NamedTuple):
     reaches: np.ndarray  #: (B,) float64, wall_reach
     shc: np.ndarray  #: (B, 4, 3) float64 SH coefficients
     ocs: np.ndarray  #: (B, 3) float64 water colours
+    balls: np.ndarray  #: (B, K, BALL_SIZE) float64 ball states (ball_states); K = 0: no balls
 
 
 class Surfaces(NamedTuple):
@@ -447,6 +551,10 @@ def _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, ic
     ww = backdrop.shape[1]
     cam = frames.cams[fi]
     reach = frames.reaches[fi]
+    balls = frames.balls[fi]
+    # the balls are drawn into frames (mode 0) only: the search's components never hold one
+    nball = balls.shape[0] if mode == 0 else 0
+    shf = frames.shc[fi]
     h = cam[CAM_HEIGHT]
     data = pyr[fi]
     patch = patches[fi]
@@ -479,8 +587,21 @@ def _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, ic
         dy *= inv
         dz *= inv
         t0 = h / -dy if dy < -1e-4 else 1e30
+        tb = -1.0
+        bi = -1
+        if nball > 0:
+            # a ball seen directly, above its water line (the viewer's test)
+            tb, bi = _hit_balls(balls, 0.0, h, 0.0, dx, dy, dz, 0.0)
+            if tb > 0.0 and h + tb * dy < balls[bi, BALL_Y] - BALL_FLOAT * balls[bi, BALL_R]:
+                tb = -1.0
         if alpha <= 0.0 or t0 > MAX_DISTANCE:
             if mode == 0:
+                if tb > 0.0:
+                    c0, c1, c2 = _ball_shade(balls, bi, tb * dx, h + tb * dy, tb * dz, shf)
+                    out_img[fi, j, i, 0] = _to_u8(c0)
+                    out_img[fi, j, i, 1] = _to_u8(c1)
+                    out_img[fi, j, i, 2] = _to_u8(c2)
+                    continue
                 for c in range(3):
                     out_img[fi, j, i, c] = np.uint8(min(255.0, max(0.0, backdrop[j, i, c] * 255.0 + 0.5)))
             else:
@@ -503,6 +624,9 @@ def _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, ic
         sc[n, S_ALPHA] = alpha
         sc[n, S_X] = t0 * dx  # current plane point (x, z) of the fixed-point iteration
         sc[n, S_Z] = t0 * dz
+        if nball > 0:
+            sc[n, S_BALL_T] = tb
+            sc[n, S_BALL_I] = bi
         n += 1
     # phase 2: intersect the displaced surface (invert the horizontal displacement)
     top = nlev - 1
@@ -533,6 +657,35 @@ def _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, ic
         ny = inv
         nz = -s4 * inv
         cosi = -(dx * nx + dy * ny + dz * nz)
+        if nball > 0:
+            # the ball in front of the water hides it
+            if sc[q, S_BALL_T] >= t:
+                sc[q, S_BALL_T] = -1.0
+            # and one below the surface is seen through it, tinting the water colour (GLSL's
+            # refract(d, n, 1 / WATER_IOR) with the unflipped normal, as the viewer)
+            sc[q, S_REFR_W] = 0.0
+            eta_r = 1.0 / WATER_IOR
+            ndd = -cosi
+            kr = 1.0 - eta_r * eta_r * (1.0 - ndd * ndd)
+            if kr >= 0.0:
+                sk = eta_r * ndd + math.sqrt(kr)
+                tx_ = eta_r * dx - sk * nx
+                ty_ = eta_r * dy - sk * ny
+                tz_ = eta_r * dz - sk * nz
+            else:
+                tx_ = 0.0
+                ty_ = 0.0
+                tz_ = 0.0
+            ppx = t * dx
+            ppy = h + t * dy
+            ppz = t * dz
+            tu_, ui = _hit_balls(balls, ppx, ppy, ppz, tx_, ty_, tz_, 1e-3)
+            if tu_ > 0.0:
+                c0, c1, c2 = _ball_shade(balls, ui, ppx + tu_ * tx_, ppy + tu_ * ty_, ppz + tu_ * tz_, shf)
+                sc[q, S_REFR_W] = math.exp(-tu_ / UNDERWATER_LENGTH)
+                sc[q, S_REFR_R] = c0
+                sc[q, S_REFR_G] = c1
+                sc[q, S_REFR_B] = c2
         if cosi < 0.0:  # a facet facing away (steep slope seen at grazing angle): use its mirror
             cosi = -cosi
         rx = dx + 2.0 * cosi * nx
@@ -553,11 +706,21 @@ def _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, ic
         sc[q, S_FRESNEL] = fresnel(cosi, fresnel_mode)
     # phase 4: the image-based reflection (paper §5): texture coordinates
     for q in range(n):
+        if nball > 0:
+            # the balls stand before the walls: a reflected ray that meets one needs no march
+            tr, ri = _hit_balls(balls, sc[q, S_PX], sc[q, S_PY], sc[q, S_PZ], sc[q, S_RX], sc[q, S_RY], sc[q, S_RZ], 1e-3)
+            if tr > 0.0:
+                sc[q, S_TU] = -1.0 - ri
+                sc[q, S_TV] = tr
+                continue
         tu, tv, _hit = reflect_lookup(
             cam, mmap, reach, sc[q, S_PX], sc[q, S_PY], sc[q, S_PZ], sc[q, S_RX], sc[q, S_RY], sc[q, S_RZ], steps
         )
         sc[q, S_TU] = tu
         sc[q, S_TV] = tv
+    if nball > 0:
+        _shade_balls_phase(fi, j, n, frames, scene, out_img, sc, act, balls, shf, rdx, rdy, rdz, ka, du, h)
+        return
     # phase 5: shade and composite
     for q in range(n):
         i = act[q]
@@ -584,6 +747,59 @@ def _shade_row(fi, j, frames, surfaces, scene, opts, out_img, comps, sc, act, ic
             comps[fi, j, i, COMP_SH + 3] = b3
             comps[fi, j, i, COMP_FRESNEL] = fr
             comps[fi, j, i, COMP_ALPHA] = alpha
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=True)
+def _shade_balls_phase(fi, j, n, frames, scene, out_img, sc, act, balls, sh, rdx, rdy, rdz, ka, du, h):
+    """_shade_row's phase 5 for a frame with balls (mode 0): a ball seen directly replaces the
+    pixel, one in the reflection replaces R, one seen through the water tints oc (the viewer's
+    water.glsl.js)."""
+    window, mmap, tex, backdrop = scene
+    cam = frames.cams[fi]
+    for q in range(n):
+        i = act[q]
+        bt = sc[q, S_BALL_T]
+        if bt > 0.0:
+            # the view ray again, as phase 1 computed it
+            u = window[0] + (i + 0.5) * du
+            a = (2.0 * u - 1.0) * ka
+            dx = rdx + a * cam[CAM_RX]
+            dy = rdy + a * cam[CAM_RY]
+            dz = rdz + a * cam[CAM_RZ]
+            inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+            c0, c1, c2 = _ball_shade(balls, int(sc[q, S_BALL_I]), bt * dx * inv, h + bt * dy * inv, bt * dz * inv, sh)
+            out_img[fi, j, i, 0] = _to_u8(c0)
+            out_img[fi, j, i, 1] = _to_u8(c1)
+            out_img[fi, j, i, 2] = _to_u8(c2)
+            continue
+        fr = sc[q, S_FRESNEL]
+        alpha = sc[q, S_ALPHA]
+        tu = sc[q, S_TU]
+        if tu < 0.0:
+            tr = sc[q, S_TV]
+            r0, r1, r2 = _ball_shade(balls, int(-1.0 - tu), sc[q, S_PX] + tr * sc[q, S_RX], sc[q, S_PY] + tr * sc[q, S_RY],
+                                     sc[q, S_PZ] + tr * sc[q, S_RZ], sh)
+        else:
+            tcol = _rgb_bilinear(tex, tu, sc[q, S_TV])
+            b1 = SH_C1 * sc[q, S_RZ]
+            b2 = SH_C1 * sc[q, S_RX]
+            b3 = SH_C1 * sc[q, S_RY]
+            wt = REFLECT_TEXTURE_WEIGHT
+            r0 = wt * tcol[0] + (1.0 - wt) * (SH_C0 * sh[0, 0] + b1 * sh[1, 0] + b2 * sh[2, 0] + b3 * sh[3, 0])
+            r1 = wt * tcol[1] + (1.0 - wt) * (SH_C0 * sh[0, 1] + b1 * sh[1, 1] + b2 * sh[2, 1] + b3 * sh[3, 1])
+            r2 = wt * tcol[2] + (1.0 - wt) * (SH_C0 * sh[0, 2] + b1 * sh[1, 2] + b2 * sh[2, 2] + b3 * sh[3, 2])
+        w = sc[q, S_REFR_W]
+        for c in range(3):
+            oc = frames.ocs[fi, c]
+            if w > 0.0:
+                oc = oc + (sc[q, S_REFR_R + c] - oc) * w
+            refl = r0 if c == 0 else (r1 if c == 1 else r2)
+            col = refl * (fr + (1.0 - fr) * oc)
+            if col < 0.0:
+                col = 0.0
+            elif col > 1.0:
+                col = 1.0
+            out_img[fi, j, i, c] = _to_u8(alpha * col + (1.0 - alpha) * backdrop[j, i, c])
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)

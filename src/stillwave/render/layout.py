@@ -56,8 +56,20 @@ S_X, S_Z = 6, 7  #: plane point of the intersection's fixed-point iteration
 S_PX, S_PY, S_PZ = 0, 1, 2  #: surface point P
 S_RX, S_RY, S_RZ = 3, 4, 6  #: unit reflected ray (column 5 still holds S_ALPHA)
 S_FRESNEL = 7
-S_TU, S_TV = 8, 9  #: reflection texture coordinates
-N_SCRATCH = 12  #: columns per pixel (10 used)
+S_TU, S_TV = 8, 9  #: reflection texture coordinates (phase 4 with balls: S_TU < 0 marks a ball in the
+#: reflection, index -1 - S_TU, at distance S_TV along the reflected ray)
+# the balls (render.balls), kept from phase 1 / 3 to phase 5: nearest hit distance (-1: none), index
+S_BALL_T, S_BALL_I = 10, 11  #: the ball seen directly along the view ray
+S_REFR_W = 12  #: weight exp(-t / UNDERWATER_LENGTH) of the ball seen along the refracted ray (0: none)
+S_REFR_R, S_REFR_G, S_REFR_B = 13, 14, 15  #: its colour
+N_SCRATCH = 16  #: columns per pixel (all used with balls; 16 float64 = two cache lines)
+
+# --- a ball's state in one frame (kernel.ball_states), BALL_SIZE float64 ----------------------
+BALL_X, BALL_Y, BALL_Z = 0, 1, 2  #: centre (m)
+BALL_R = 3  #: radius (m); 0: not in this frame
+BALL_CR, BALL_CG, BALL_CB = 4, 5, 6  #: colour of the coloured gores, [0, 1]
+BALL_NX, BALL_NY, BALL_NZ = 7, 8, 9  #: its up axis: the surface normal at the anchor (the tilt)
+BALL_SIZE = 10
 
 
 # --- the flat pyramid buffer -----------------------------------------------------------------

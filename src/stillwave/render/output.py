@@ -20,6 +20,8 @@ from ..errors import InputError
 from ..params import Params
 from ..scene import Scene, as_scene
 from . import RenderSettings, SceneImages, render_frame
+from .balls import Ball, check_balls_on_water
+from .camera import Camera
 from .video import (STILL_FORMATS, VIDEO_FORMATS, default_size, fit_window, images_for_output, iter_loop_frames,
                     loop_times, write_still, write_video)
 
@@ -48,6 +50,8 @@ class _Renderer:
     """screen-space steps of the reflection march"""
     fresnel: str = _R.fresnel
     """'dielectric' (exact, n = 1.333) or 'schlick'"""
+    balls: tuple[Ball, ...] | None = None
+    """beach balls on the water (render.balls.Ball); None: the scene's (scene.json), () none"""
 
     def render_settings(self) -> RenderSettings:
         try:
@@ -141,17 +145,20 @@ def _prepare(scene, out, settings, allowed, params, notify):
     window = fit_window(scene.size, size)
     need = (int(size[0] / (window[2] - window[0]) + 1), int(size[1] / (window[3] - window[1]) + 1))
     images = scene_images(scene, max_size=need, notify=notify)
-    return out, params, size, rs, images
+    balls = tuple(scene.balls() if settings.balls is None else settings.balls)
+    if balls:
+        check_balls_on_water(balls, images.mask, Camera.from_params(params, images.aspect))
+    return out, params, size, rs, images, balls
 
 
 def render_still(scene: Scene | str | Path, out: str | Path, settings: StillSettings = StillSettings(), *,
                  params: Params | None = None, notify: Callable[[str], None] | None = None) -> RenderOutput:
     """Render one still (.png) of the scene's water at ``settings.time``."""
-    out, params, size, rs, images = _prepare(scene, out, settings, STILL_FORMATS, params, notify)
+    out, params, size, rs, images, balls = _prepare(scene, out, settings, STILL_FORMATS, params, notify)
     t0 = time.perf_counter()
     window = fit_window(images.size, size)
     imgs = images_for_output(images, size, window)
-    frame = render_frame(imgs, params, settings.time, size=size, window=window, settings=rs)
+    frame = render_frame(imgs, params, settings.time, size=size, window=window, settings=rs, balls=balls)
     write_still(out, frame)
     return RenderOutput(out, size, 1, time.perf_counter() - t0)
 
@@ -164,7 +171,7 @@ def render_video(scene: Scene | str | Path, out: str | Path, settings: VideoSett
     ``progress``: a tqdm bar on stderr."""
     if not (settings.seconds > 0 and settings.fps > 0):
         raise InputError("--seconds and --fps must be positive")
-    out, params, size, rs, images = _prepare(scene, out, settings, VIDEO_FORMATS, params, notify)
+    out, params, size, rs, images, balls = _prepare(scene, out, settings, VIDEO_FORMATS, params, notify)
     ext = out.suffix.lower()
     t0 = time.perf_counter()
     if ext in (".mp4", ".webm") and (size[0] % 2 or size[1] % 2):
@@ -172,7 +179,8 @@ def render_video(scene: Scene | str | Path, out: str | Path, settings: VideoSett
         if notify:
             notify(f"note: {ext} needs even sides; rendering {size[0]}x{size[1]}")
     n = len(loop_times(settings.seconds, settings.fps))
-    frames = iter_loop_frames(images, params, seconds=settings.seconds, fps=settings.fps, size=size, settings=rs)
+    frames = iter_loop_frames(images, params, seconds=settings.seconds, fps=settings.fps, size=size, settings=rs,
+                              balls=balls)
     bar = None
     if progress:
         import sys

@@ -81,12 +81,13 @@ def iter_loop_frames(
     fps: float,
     size: tuple[int, int],
     settings: RenderSettings,
+    balls: Sequence = (),
 ) -> Iterator[np.ndarray]:
     window = fit_window(images.size, size)
     imgs = images_for_output(images, size, window)
     st = replace(settings, loop_seconds=float(seconds))
     for t in loop_times(seconds, fps):
-        yield render_frame(imgs, params, float(t), size=size, window=window, settings=st)
+        yield render_frame(imgs, params, float(t), size=size, window=window, settings=st, balls=balls)
 
 
 def write_video(

@@ -177,8 +177,10 @@ def viewer_data(
     *,
     title: str = "stillwave",
     photo_uris: Sequence[str | None] | None = None,
+    balls: Sequence = (),
 ) -> dict:
-    """The JSON object the page reads (everything but the code)."""
+    """The JSON object the page reads (everything but the code). ``balls``: render.balls.Ball
+    objects the page places on load (the scene's, as `render` draws them)."""
     from ..render import gaussian_noise
 
     settings.validate()
@@ -221,6 +223,7 @@ def viewer_data(
         "constants": kernel_constants(),
         "int_constants": list(INT_CONSTANTS),
         "export_format": params_to_json(params[0])["format"],
+        "balls": [b.to_json() for b in balls],
     }
 
 
@@ -238,6 +241,7 @@ def build_viewer_html(
     *,
     title: str = "stillwave",
     photo_uris: Sequence[str | None] | None = None,
+    balls: Sequence = (),
 ) -> str:
     """The whole page as one string. ``photos``/``reflections`` may be single arrays or lists
     (one per parameter set, for the time-lapse). ``photo_uris`` may give a photo's own encoded
@@ -249,7 +253,7 @@ def build_viewer_html(
     if isinstance(params, Params):
         params = [params]
     data = viewer_data(photos, mask, reflections, params or [], settings or ViewerSettings(), title=title,
-                       photo_uris=photo_uris)
+                       photo_uris=photo_uris, balls=balls)
     template = _pkg_text("template.html")
     glsl = "\n".join(_pkg_text(f"glsl/{n}") for n in GLSL_FILES)
     js = "\n".join(_pkg_text(n) for n in JS_FILES)
@@ -306,7 +310,7 @@ def build_viewer_from_scene(
         uris = ["data:image/jpeg;base64," + base64.b64encode(main_photo.read_bytes()).decode("ascii")]
         uris += [None if scene.has_look("photo", i) else uris[0] for i in range(1, len(photos))]
     return build_viewer_html(photos, mask, refls, params, settings, title=f"stillwave: {Path(scene.root).resolve().name}",
-                             photo_uris=uris)
+                             photo_uris=uris, balls=scene.balls())
 
 
 def build_viewer(scene: "str | Path | Scene", out: str | Path | None = None,

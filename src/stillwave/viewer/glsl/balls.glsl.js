@@ -10,7 +10,8 @@ SW_GLSL.balls = /* glsl */ `
 const int MAX_BALLS = ${SW_GLSL.MAX_BALLS};
 const float BALL_FLOAT = 0.5;        // the centre floats this many radii above the local surface
 const float BALL_GORES = 6.0;        // coloured / white panels of a beach ball
-const float BALL_CAP = 0.92;         // |n.y| above this: the white caps
+const float BALL_CAP = 0.92;         // |n.y| (the ball's frame) above this: the white caps
+const float BALL_WHITE = 0.92;       // albedo of the white panels
 const float UNDERWATER_LENGTH = 1.5; // m: refracted light from a submerged ball fades over this
 uniform int uBallCount;
 uniform int uBallRefraction;        // 1: balls are seen through the water too
@@ -46,11 +47,24 @@ float hitBalls(vec3 o, vec3 d, float tmin, out int which, out vec3 centre) {
   }
   return best;
 }
+// the ball's up axis: the surface normal at its anchor (the ball tilts with the slope)
+vec3 ballUp(int i) {
+  vec4 a; float b;
+  sampleSurface(uBalls[i].xy, 0.0, a, b);
+  return vec3(-a.w, 1.0, -b) / sqrt(a.w * a.w + 1.0 + b * b);
+}
+// striped albedo in the ball's tilted frame times the SH irradiance at the world normal
+// (stillwave.render.kernel._ball_shade, the same arithmetic)
 vec3 ballShade(int i, vec3 centre, vec3 pos) {
   vec3 n = normalize(pos - centre);
-  float gore = floor((atan(n.z, n.x) + PI) / (2.0 * PI) * BALL_GORES);
-  bool white = mod(gore, 2.0) > 0.5 || abs(n.y) > BALL_CAP;
-  vec3 albedo = white ? vec3(0.92) : uBallColor[i];
+  vec3 up = ballUp(i);
+  // the rotation taking up to +y (Rodrigues, k = up x y)
+  float kv = (up.x * n.z - up.z * n.x) / (1.0 + up.y);
+  vec3 l = vec3(n.x * up.y - up.x * n.y - up.z * kv, n.y * up.y + up.x * n.x + up.z * n.z,
+                n.z * up.y - up.z * n.y + up.x * kv);
+  float gore = floor((atan(l.z, l.x) + PI) / (2.0 * PI) * BALL_GORES);
+  bool white = mod(gore, 2.0) > 0.5 || abs(l.y) > BALL_CAP;
+  vec3 albedo = white ? vec3(BALL_WHITE) : uBallColor[i];
   return clamp(albedo * shDiffuse(n), 0.0, 1.0);
 }
 `;

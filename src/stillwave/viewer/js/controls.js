@@ -86,7 +86,9 @@ SW_VIEWER.controls = function (app) {
   function exportJSON() {
     const set = {};
     for (const s of specs) set[s.name] = state.params[s.name];
-    return JSON.stringify({ format: app.data.export_format, version: 1, sets: [set] }, null, 2);
+    // the balls as `stillwave render --ball U,V,RADIUS,COLOUR` and scene.json hold them
+    const balls = state.balls.map((b) => ({ u: b.u, v: b.v, radius: b.radius, color: b.color }));
+    return JSON.stringify({ format: app.data.export_format, version: 1, sets: [set], ...(balls.length ? { balls } : {}) }, null, 2);
   }
   function download(name, href) {
     const a = document.createElement("a");

@@ -32,7 +32,7 @@ SW_VIEWER.input = function (app) {
     if (app.pipeline.mask()[iy * W + ix] < SW_VIEWER.MASK_THRESHOLD) return false;
     const at = SW_VIEWER.camera(state.params, app.aspect).waterPoint(u, v);
     if (!at) return false;
-    state.balls.push({ x: at[0], z: at[1], radius: radius ?? state.ball.radius, color: color ?? state.ball.color });
+    state.balls.push({ u, v, x: at[0], z: at[1], radius: radius ?? state.ball.radius, color: color ?? state.ball.color });
     if (state.balls.length > SW_VIEWER.MAX_BALLS) state.balls.shift();
     dirty.frame = true;
     return true;

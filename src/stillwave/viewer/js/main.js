@@ -28,6 +28,10 @@
     await pipeline.load();
     app.controls.build();
     app.input.bind();
+    // the scene's balls (scene.json, as `stillwave render` draws them)
+    for (const b of app.data.balls || []) {
+      if (!app.input.addBall(b.u, b.v, b.radius, b.color)) console.warn(`ball at ${b.u}, ${b.v} is not on the water`);
+    }
     pipeline.renderFrame();
     requestAnimationFrame(tick);
     const err = gl.getError();
