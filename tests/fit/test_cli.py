@@ -19,7 +19,9 @@ def test_energy_command(scene_dir, tmp_path, capsys):
     dump_params_file(str(pf), TRUTH)
     assert main(["energy", str(scene_dir), "--params", str(pf)]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert out["variant"] == "cheap" and out["energy"] == pytest.approx(out["dists"] + out["hist"])
+    assert out["variant"] == "cheap"
+    assert out["energy"] == pytest.approx(out["dists"] + out["hist"] + out["detail_weight"] * out["detail"])
+    assert out["detail_weight"] > 0 and out["detail"] >= 0
     assert "HED" in out["metric"]
     assert main(["energy", str(scene_dir), "--params", str(pf), "--full"]) == 0
     full = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

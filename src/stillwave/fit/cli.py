@@ -9,7 +9,7 @@ import sys
 from ..errors import InputError
 from ..params import load_params_file
 from .optimizers import OPTIMIZERS
-from .energy import VARIANTS
+from .energy import DETAIL_WEIGHT, VARIANTS
 
 __all__ = ["register", "run_fit", "run_energy"]
 
@@ -43,6 +43,15 @@ def register(sub) -> None:
     p.add_argument("--backbone", choices=("auto", "imagenet", "hed"), default="auto",
                    help="VGG16 weights for DISTS: auto uses a local ImageNet VGG16 if present, else HED's")
     p.add_argument("--vgg16", metavar="PTH", default=None, help="torchvision vgg16-397923af.pth to use (true DISTS)")
+    p.add_argument("--ranges", choices=("full", "authors"), default="full",
+                   help="box the search explores for the camera: full (the parameters' own ranges, default) or authors "
+                        "(the span of the authors' 26 published sets: height 15-75 m, angle 65-105, fov 45-70)")
+    p.add_argument("--horizon-prior", type=float, default=0.0, metavar="W",
+                   help="weight of the horizon prior for open water (water across the frame under a straight, level "
+                        "edge: the camera's horizon just above it); default 0: off")
+    p.add_argument("--grid", type=int, default=None, help="FFT grid of every energy of the fit (default: the energies' 128)")
+    p.add_argument("--detail-weight", type=float, default=DETAIL_WEIGHT,
+                   help=f"weight of the energy's detail term (default {DETAIL_WEIGHT}; 0: the paper's energy)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_fit)
 
@@ -55,6 +64,8 @@ def register(sub) -> None:
     e.add_argument("--params", metavar="P.json", default=None, help="parameter file (ours or the demo's); default: the scene's")
     e.add_argument("--full", action="store_true", help="the full energy (256 px, all of DISTS) instead of the search's cheap one")
     e.add_argument("--energy", choices=sorted(VARIANTS), default=None, help="any energy variant by name")
+    e.add_argument("--detail-weight", type=float, default=DETAIL_WEIGHT,
+                   help=f"weight of the detail term (default {DETAIL_WEIGHT}; 0: the paper's energy)")
     e.add_argument("--backbone", choices=("auto", "imagenet", "hed"), default="auto")
     e.add_argument("--vgg16", metavar="PTH", default=None)
     e.set_defaults(func=run_energy)
@@ -82,13 +93,15 @@ def run_energy(args: argparse.Namespace) -> int:
             raise InputError(f"scene {scene.root} has no parameters yet: run `stillwave fit {scene.root}` or pass --params")
         params, source = ps[0], "scene"
     variant = args.energy or ("full" if args.full else "cheap")
-    en = Energy(images, variant, backbone=_backbone(args))
+    en = Energy(images, variant, backbone=_backbone(args), detail=args.detail_weight)
     t = en([params])
     out = {
         "energy": float(t.energy[0]),
         "dists": float(t.dists[0]),
         "hist": float(t.hist[0]),
+        "detail": float(t.detail[0]),
         "lambda": en.lam,
+        "detail_weight": en.detail_weight,
         "variant": variant,
         "metric": en.metric_name,
         "backbone": en.backbone.name,
@@ -105,6 +118,7 @@ def run_fit(args: argparse.Namespace) -> int:
         optimizer=args.optimizer, budget_seconds=args.budget_seconds, max_evals=args.max_evals, seed=args.seed,
         resume=args.resume, energy=args.energy, refine=None if args.refine == "none" else args.refine,
         refine_share=args.refine_share, colors=args.colors, backbone=args.backbone, vgg16=args.vgg16,
+        ranges=args.ranges, horizon_prior=args.horizon_prior, grid=args.grid, detail_weight=args.detail_weight,
     )
     try:
         out = fit_scene(args.dir, settings, progress=not args.quiet)

@@ -1,4 +1,5 @@
-"""The energy of paper §4.1: E = DISTS(render, photo) + lambda * Hellinger(HSV 24x8x8), lambda = 1.
+"""The energy of paper §4.1: E = DISTS(render, photo) + lambda * Hellinger(HSV 24x8x8), lambda = 1,
+plus (issue 13) mu * the detail term, mu = :data:`DETAIL_WEIGHT`.
 
 Both images are the crop of the water's bounding box resized to a square (256 x 256 for the
 full energy); the candidate is rendered with the full photo's camera restricted to that crop
@@ -9,6 +10,13 @@ pixels without water are identical in both images.
 Variants (:data:`VARIANTS`) trade fidelity for speed; ``full`` is the paper's. The cheap ones
 render smaller, with a coarser FFT grid, and run fewer or smaller VGG stages; bench/fit.py
 measures how well each ranks candidates like ``full`` (Spearman) and how fast it is.
+
+The detail term (:func:`detail_term`): the mean over 3 scales (the crop, and box-downsampled by
+2 and 4) of |log(mean luminance-gradient magnitude of the render's water / the photo's)|, inside
+the water mask. DISTS and the colour histogram hardly see how much fine ripple a surface has (a
+smeared, marbled sea and a rippled one score alike: docs/FIT.md, issue 13), the image statistic
+"how much gradient energy does the water carry at each scale" does; it is a plain image
+statistic of the photo, like the histogram, not a parameter prior.
 """
 
 from __future__ import annotations
@@ -25,10 +33,16 @@ from .colors import color_stats_batch, solve_colors
 from .dists import DISTS, Backbone, load_backbone
 from .histogram import hsv_histograms, hellinger
 
-__all__ = ["EnergyVariant", "VARIANTS", "Energy", "water_window", "EnergyTerms"]
+__all__ = ["EnergyVariant", "VARIANTS", "Energy", "energy_variant", "water_window", "EnergyTerms", "detail_term",
+           "DETAIL_WEIGHT"]
 
 #: lambda of the paper: weight of the colour term.
 LAMBDA = 1.0
+#: mu: weight of the detail term (see detail_term; 0 switches it off). Chosen on fixed candidates
+#: of the authors' demo scenes against the realism judge (docs/FIT.md, issue 13).
+DETAIL_WEIGHT = 0.3
+#: Box-downsampling factors at which the detail term compares gradient magnitudes.
+DETAIL_SCALES = (1, 2, 4)
 #: Wave seed and time of every energy evaluation within a fit (fixed: deterministic energies).
 SEARCH_SEED = 0
 SEARCH_TIME = 0.0
@@ -66,11 +80,52 @@ VARIANTS: dict[str, EnergyVariant] = {
 }
 
 
+def energy_variant(variant: "str | EnergyVariant", grid: int | None = None) -> EnergyVariant:
+    """The named variant, with its FFT grid replaced by ``grid`` when given (named ``NAME@gGRID``).
+
+    The search's 128 grid is not the video's 512 (RenderSettings().grid): with a 1-2 km patch a
+    128 grid has 8-16 m cells, and a search can pick parameters that suit that coarse sea only."""
+    import dataclasses
+
+    v = VARIANTS[variant] if isinstance(variant, str) else variant
+    if grid is None or int(grid) == v.grid:
+        return v
+    return dataclasses.replace(v, name=f"{v.name}@g{int(grid)}", grid=int(grid))
+
+
 @dataclass(frozen=True)
 class EnergyTerms:
-    energy: np.ndarray  #: (B,) E_T + lambda E_C
+    energy: np.ndarray  #: (B,) E_T + lambda E_C + mu E_D
     dists: np.ndarray  #: (B,) E_T
     hist: np.ndarray  #: (B,) E_C
+    detail: np.ndarray | None = None  #: (B,) E_D (see detail_term), unweighted
+
+
+def _luma(frames: np.ndarray) -> np.ndarray:
+    f = np.asarray(frames, dtype=np.float32)
+    return (0.299 * f[..., 0] + 0.587 * f[..., 1] + 0.114 * f[..., 2]) / 255.0
+
+
+def gradient_means(frames: np.ndarray, water: np.ndarray, scales: Sequence[int] = DETAIL_SCALES) -> np.ndarray:
+    """(B, len(scales)) mean luminance-gradient magnitude inside ``water`` ((h, w) bool) of
+    (B, h, w, 3) frames, after box-downsampling by each scale."""
+    lum = _luma(frames)
+    b, h, w = lum.shape
+    out = np.zeros((b, len(scales)), np.float64)
+    for j, k in enumerate(scales):
+        hh, ww = (h // k) * k, (w // k) * k
+        l = lum[:, :hh, :ww].reshape(b, hh // k, k, ww // k, k).mean(axis=(2, 4))
+        m = water[:hh, :ww].reshape(hh // k, k, ww // k, k).mean(axis=(1, 3)) > 0.5
+        if not m.any():
+            continue
+        gy, gx = np.gradient(l, axis=(1, 2))
+        out[:, j] = np.hypot(gx, gy)[:, m].mean(axis=1)
+    return out
+
+
+def detail_term(frame_grads: np.ndarray, target_grads: np.ndarray, eps: float = 1e-4) -> np.ndarray:
+    """(B,) mean over scales of |log((g_render + eps) / (g_photo + eps))| (gradient_means' rows)."""
+    return np.abs(np.log((frame_grads + eps) / (np.asarray(target_grads)[None] + eps))).mean(axis=1)
 
 
 def water_window(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> tuple[float, float, float, float]:
@@ -103,6 +158,7 @@ class Energy:
         time: float = SEARCH_TIME,
         window: Sequence[float] | None = None,
         lam: float = LAMBDA,
+        detail: float = DETAIL_WEIGHT,
     ):
         from ..render import RenderSettings, render_components
 
@@ -113,11 +169,14 @@ class Energy:
         self.settings = RenderSettings(grid=v.grid, seed=seed, march_steps=v.march_steps)
         self.time = float(time)
         self.lam = lam
+        self.detail_weight = float(detail)
         self.backbone = backbone if backbone is not None else load_backbone()
         comp = render_components(self.images, Params(), self.time, size=(v.size, v.size), window=self.window, settings=self.settings)
         self.target = np.clip(np.rint(comp.photo * 255.0), 0, 255).astype(np.uint8)
         self.dists = DISTS(self.target, self.backbone, stages=v.stages, size=v.dists_size, precision=v.precision)
         self._target_hist = hsv_histograms(self.target)[0]
+        self.water = _window_mask(self.images.mask, self.window, v.size)
+        self._target_grads = gradient_means(self.target[None], self.water)[0]
 
     @property
     def metric_name(self) -> str:
@@ -172,12 +231,25 @@ class Energy:
     def score(self, frames: np.ndarray) -> EnergyTerms:
         d = self.dists(frames)
         h = hellinger(hsv_histograms(frames), self._target_hist)
-        return EnergyTerms(d + self.lam * h, d, h)
+        g = detail_term(gradient_means(frames, self.water), self._target_grads)
+        return EnergyTerms(d + self.lam * h + self.detail_weight * g, d, h, g)
 
     def __call__(self, params: Sequence[Params] | Params, *, solve: bool = False) -> EnergyTerms:
         ps = [params] if isinstance(params, Params) else list(params)
         frames = self.render_solved(ps)[0] if solve else self.render(ps)
         return self.score(frames)
+
+
+def _window_mask(mask: np.ndarray, window, size: int) -> np.ndarray:
+    """(size, size) bool: the water (mask >= WATER_THRESHOLD) of the window, resampled."""
+    import cv2
+
+    h, w = mask.shape
+    x0, y0, x1, y1 = window
+    r0, r1 = int(np.floor(y0 * h)), max(int(np.ceil(y1 * h)), int(np.floor(y0 * h)) + 1)
+    c0, c1 = int(np.floor(x0 * w)), max(int(np.ceil(x1 * w)), int(np.floor(x0 * w)) + 1)
+    crop = (mask[r0:r1, c0:c1] >= WATER_THRESHOLD).astype(np.float32)
+    return cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA) >= 0.5
 
 
 def _fit_resolution(images, window, size: int):

@@ -20,11 +20,13 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
-from .energy import DEFAULT_RIDGE, Energy
+from .energy import DEFAULT_RIDGE, DETAIL_WEIGHT, Energy, energy_variant
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import OPTIMIZERS, make_optimizer
+from .priors import HORIZON_WEIGHT, SEARCH_RANGES, clip_to_ranges, horizon_penalty, open_water_top
 
-__all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts"]
+__all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts",
+           "make_energy"]
 
 #: Chosen by measurement (bench/fit.py, docs/FIT.md): JADE reached the lowest full energy in
 #: 60 s on most benchmark scenes, once the energy penalised cameras that leave water uncovered.
@@ -61,12 +63,27 @@ class FitConfig:
     refine_share: float = 0.3  #: share of the search's seconds (or of max_evals) for the refinement
     refine_pop: int = 12  #: JADE population of the refinement, seeded with the best distinct candidates
     refine_evals: int | None = None  #: evaluations of the refinement with max_evals (default: refine_share of it)
+    #: FFT grid of every energy of the fit (None: the variants' own, 128; 512 is the video's)
+    grid: int | None = None
+    #: the box searched for camera numbers: a name of priors.SEARCH_RANGES or {name: (lo, hi)}
+    ranges: str | dict = "full"
+    #: the horizon prior for open water (priors.open_water_top): its weight (0: off)
+    horizon_weight: float = 0.0
+    #: weight of the energy's detail term (energy.detail_term) in every energy of the fit
+    detail_weight: float = DETAIL_WEIGHT
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
             raise ValueError(f"unknown optimizer {self.optimizer!r}; choose from {', '.join(OPTIMIZERS)}")
         if self.colors not in ("solve", "search"):
             raise ValueError(f"colors must be solve or search, got {self.colors!r}")
+        if isinstance(self.ranges, str) and self.ranges not in SEARCH_RANGES:
+            raise ValueError(f"unknown ranges {self.ranges!r}; choose from {', '.join(SEARCH_RANGES)}")
+
+    @property
+    def box(self) -> dict:
+        """The searched box, {name: (lo, hi)} (empty: the full Params ranges)."""
+        return dict(SEARCH_RANGES[self.ranges]) if isinstance(self.ranges, str) else dict(self.ranges)
 
 
 @dataclass
@@ -96,8 +113,20 @@ COVERAGE_PENALTY = 4.0
 class GeometryProblem:
     """A :class:`~stillwave.fit.evaluator.Problem` over unit vectors of the geometry (or all 22)."""
 
-    def __init__(self, energy: Energy, base: Params, colors: str = "solve", keep: int = 64):
+    def __init__(self, energy: Energy, base: Params, colors: str = "solve", keep: int = 64, ranges: dict | None = None,
+                 horizon_top: float | None = None, horizon_weight: float = HORIZON_WEIGHT):
+        from ..params import SPEC_BY_NAME
+
         self.energy = energy
+        # the box searched, per geometry number, in Params unit coordinates (solve mode only)
+        self._lo = np.zeros(len(_GEOM_IDX))
+        self._hi = np.ones(len(_GEOM_IDX))
+        for name, (a, b) in (ranges or {}).items():
+            spec, i = SPEC_BY_NAME[name], GEOMETRY_NAMES.index(name)
+            self._lo[i] = (max(a, spec.lo) - spec.lo) / (spec.hi - spec.lo)
+            self._hi[i] = (min(b, spec.hi) - spec.lo) / (spec.hi - spec.lo)
+        self.horizon_top = horizon_top
+        self.horizon_weight = horizon_weight
         self.base = base
         self.colors = colors
         # with solved colours, one more coordinate: log10 of the solve's ridge weight, in [-2, 0.5]
@@ -110,7 +139,7 @@ class GeometryProblem:
         if self.colors == "search":
             return Params.from_unit(x)
         u = self._base_u.copy()
-        u[_GEOM_IDX] = x[: len(_GEOM_IDX)]
+        u[_GEOM_IDX] = self._lo + (self._hi - self._lo) * np.clip(x[: len(_GEOM_IDX)], 0.0, 1.0)
         return Params.from_unit(u)
 
     @staticmethod
@@ -122,7 +151,12 @@ class GeometryProblem:
         if self.colors == "search":
             return u
         r = (math.log10(ridge) - RIDGE_LOG10[0]) / (RIDGE_LOG10[1] - RIDGE_LOG10[0])
-        return np.concatenate([u[_GEOM_IDX], [r]])
+        g = np.clip((u[_GEOM_IDX] - self._lo) / np.maximum(self._hi - self._lo, 1e-12), 0.0, 1.0)
+        return np.concatenate([g, [r]])
+
+    def prior(self, p: Params) -> float:
+        """The penalties added to the energy: uncovered water, and the horizon prior when on."""
+        return COVERAGE_PENALTY * (1.0 - self.energy.coverage(p)) + horizon_penalty(p, self.horizon_top, self.horizon_weight)
 
     def render(self, x: np.ndarray):
         ps = [self.to_params(xi) for xi in x]
@@ -137,7 +171,7 @@ class GeometryProblem:
         e = self.energy.score(frames).energy
         # a camera whose horizon cuts through the water leaves part of it as the untouched
         # photo, which would score as a perfect match there: penalise the uncovered share
-        e = e + COVERAGE_PENALTY * np.array([1.0 - self.energy.coverage(p) for p in ps])
+        e = e + np.array([self.prior(p) for p in ps])
         for ei, xi, pi in zip(e, x, ps):
             if len(self.best) < self.keep or ei < self.best[-1][0]:
                 self.best.append((float(ei), xi.copy(), pi))
@@ -258,16 +292,20 @@ def estimate_params(
     start = start or Params()
     backbone = backbone or load_backbone()
     if energies is None:
-        cheap = Energy(images, config.variant, backbone=backbone)
-        final = Energy(images, config.final_variant, backbone=backbone) if config.final_variant else None
+        cheap, final = (make_energy(images, v, config, backbone) if v else None for v in (config.variant, config.final_variant))
         refine = None
     else:
         cheap, final, refine = (*energies, None)[:3]
     if refine is None and _refines(config):
-        refine = Energy(images, config.refine_variant, backbone=backbone)
+        refine = make_energy(images, config.refine_variant, config, backbone)
     if not _refines(config):
         refine = None
-    problem = GeometryProblem(cheap, start, config.colors)
+    box = config.box
+    if box and config.colors == "solve":  # the start too lies in the searched box
+        start = clip_to_ranges(start, box)
+        extra_starts = [clip_to_ranges(p, box) for p in extra_starts]
+    problem = GeometryProblem(cheap, start, config.colors, ranges=box if config.colors == "solve" else None,
+                              **_horizon(images, config))
     rng = np.random.default_rng(config.seed)
     import torch
 
@@ -279,6 +317,16 @@ def estimate_params(
                        evals_offset, seconds_offset, t0, refine)
     finally:
         torch.set_num_threads(threads0)
+
+
+def make_energy(images, variant: str, config: FitConfig, backbone) -> Energy:
+    """The energy ``variant`` as the fit uses it: with config's grid and detail weight."""
+    return Energy(images, energy_variant(variant, config.grid), backbone=backbone, detail=config.detail_weight)
+
+
+def _horizon(images, config: FitConfig) -> dict:
+    top = open_water_top(images.mask) if config.horizon_weight > 0 else None
+    return {"horizon_top": top, "horizon_weight": config.horizon_weight}
 
 
 def _refines(config: FitConfig) -> bool:
@@ -299,7 +347,8 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         reserve = max(3 * t_full, config.rescore_share * (config.budget_seconds or 0.0))
     search_seconds = None
     if config.budget_seconds is not None:
-        search_seconds = max(1.0, config.budget_seconds - (time.perf_counter() - t0) - reserve)
+        # no floor: a set-up that used the budget leaves no search (the fit still ends in time)
+        search_seconds = max(0.0, config.budget_seconds - (time.perf_counter() - t0) - reserve)
     refine_seconds = 0.0
     if refine is not None and search_seconds is not None:
         refine_seconds = config.refine_share * search_seconds
@@ -400,7 +449,9 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         e, d, h = (float(start_final.energy[0]), float(start_final.dists[0]), float(start_final.hist[0]))
         # candidates are compared with the coverage penalty (see GeometryProblem.score); the
         # energy reported is the metric's own
-        best_cmp = e + COVERAGE_PENALTY * (1.0 - final.coverage(start))
+        fprob = GeometryProblem(final, start, config.colors, horizon_top=problem.horizon_top,
+                                horizon_weight=problem.horizon_weight)
+        best_cmp = e + fprob.prior(start)
         deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
         for k, (_, _, cand) in enumerate(ranked.distinct_best(config.rescore_top)):
             if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
@@ -408,7 +459,7 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
             ts = time.perf_counter()
             terms = final([cand], solve=False)
             t_full = time.perf_counter() - ts
-            cmp = float(terms.energy[0]) + COVERAGE_PENALTY * (1.0 - final.coverage(cand))
+            cmp = float(terms.energy[0]) + fprob.prior(cand)
             if cmp < best_cmp:
                 best_cmp = cmp
                 chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
@@ -440,7 +491,8 @@ def _refine(config, problem, refine, ev, rng, start, current, last_reported, ite
     of the cheap search (they are rescored first). Returns (refine problem, interrupted)."""
     from .optimizers import JADE
 
-    rp = GeometryProblem(refine, start, config.colors)
+    rp = GeometryProblem(refine, start, config.colors, ranges=problem_box(problem), horizon_top=problem.horizon_top,
+                         horizon_weight=problem.horizon_weight)
     rp.evals = 0
     seeds = np.array([c[1] for c in problem.distinct_best(config.refine_pop, min_dist=0.02)])
     rev = Evaluator(rp, max_evals=max_evals, max_seconds=max_seconds, evals_offset=ev.evals, seconds_offset=ev.seconds)
@@ -461,3 +513,15 @@ def _refine(config, problem, refine, ev, rng, start, current, last_reported, ite
     ev.iteration = rev.iteration
     ev.history.extend(rev.history)
     return rp, interrupted
+
+
+def problem_box(problem: GeometryProblem) -> dict:
+    """The box of ``problem`` as {name: (lo, hi)} in the parameters' units."""
+    from ..params import SPEC_BY_NAME
+
+    out = {}
+    for i, name in enumerate(GEOMETRY_NAMES):
+        if problem._lo[i] > 0 or problem._hi[i] < 1:
+            spec = SPEC_BY_NAME[name]
+            out[name] = (spec.lo + problem._lo[i] * (spec.hi - spec.lo), spec.lo + problem._hi[i] * (spec.hi - spec.lo))
+    return out
