@@ -36,6 +36,31 @@ def test_truth_with_its_own_waves_scores_near_zero(synth, backbone):
     assert same < 0.2 and np.all(same < other / 2)
 
 
+@pytest.fixture(scope="module")
+def synth_large():
+    """The same scene at 384 x 288: its water crop is downsampled to the energy's 128², not upsampled."""
+    from stillwave.fit.synthetic import procedural_backdrop, synthetic_scene
+
+    return synthetic_scene(TRUTH, procedural_backdrop(384, 288, 1), grid=128)
+
+
+def test_truth_beats_its_neighbours_and_other_waves(synth_large, backbone):
+    # what "near zero" must mean to be able to fail (issue 18): the truth with its own waves well
+    # under the truth with other waves (measured 0.071 vs 0.259), and under a 1 degree error in the
+    # camera's angle (0.126) or 10% in the wind (0.166); < 0.2 alone would accept other waves
+    def energy(seed):
+        e = Energy(synth_large[0], "full", backbone=backbone, seed=seed, time=TRUTH_TIME)
+        e.settings = type(e.settings)(grid=128, seed=seed)
+        return e
+
+    e = energy(TRUTH_SEED)
+    same, angle, wind = e([TRUTH, TRUTH.replace(angle=TRUTH.angle - 1.0), TRUTH.replace(windspeed=TRUTH.windspeed * 1.1)]).energy
+    other_waves = energy(TRUTH_SEED + 1)([TRUTH]).energy[0]
+    assert same < 0.1
+    assert same < 0.5 * other_waves
+    assert same < angle and same < wind
+
+
 def test_colour_solve_reproduces_the_image(synth, backbone):
     from stillwave.render import render_components
 

@@ -31,6 +31,12 @@ def test_budget_seeded_and_better_than_start(name):
         out.append((ev.evals, ev.best_f))
         assert 600 <= ev.evals < 600 + 300  # one batch of overshoot at most
         assert np.all(0 <= ev.best_x) and np.all(ev.best_x <= 1)
+        # better than start: well under its first iteration's best (measured: 15-56 vs 90-92)
+        assert ev.best_f < 0.7 * ev.history[0].best, (name, ev.best_f, ev.history[0].best)
+        if name != "random":
+            # and better than 600 uniform draws (53.1): a search, not a sampler (measured 15-44)
+            rng = np.random.default_rng(1)
+            assert ev.best_f < min(rastrigin(x) for x in rng.random((600, 7))), (name, ev.best_f)
     assert out[0] == out[1]
 
 

@@ -15,9 +15,15 @@ from stillwave.render.camera import Camera, boundary_map
 
 GOLDEN = Path(__file__).parent / "golden"
 FAILURES = Path(__file__).resolve().parents[1] / "_failures"
-#: three.js's golden-image rule: a pixel fails past 0.1 of full scale; at most 1% may fail
-PIXEL_THRESHOLD = 0.1 * 255
-MAX_FAILING = 0.01
+#: golden images compare the water only (the land is the photo, tested exactly below and in
+#: test_non_water_and_sky_pixels_keep_the_photo): a water pixel fails past 8 levels (3% of full
+#: scale), at most 0.5% of the water may fail, and the mean difference over the water stays under
+#: half a level. (Was three.js's rule over the whole frame: 25 levels, 1% of all pixels, i.e. ~1.8%
+#: of the water could be anything.) Measured when tightened: 0.27% of the water past 8 levels on
+#: "rough", mean 0.23; 0 and 0.01 on the others.
+PIXEL_THRESHOLD = 8
+MAX_FAILING = 0.005
+MAX_MEAN_DIFF = 0.5
 
 
 @pytest.fixture(scope="module")
@@ -145,13 +151,17 @@ def test_golden_images(scene, regen_golden, name, params, t, spectrum):
         return
     ref = np.asarray(Image.open(path).convert("RGB"))
     diff = np.abs(img.astype(int) - ref).max(axis=2)
-    failing = float((diff > PIXEL_THRESHOLD).mean())
-    if failing > MAX_FAILING:
+    water = scene.mask > 0
+    assert np.array_equal(img[~water], ref[~water])  # the land: the photo, bit for bit
+    failing = float((diff[water] > PIXEL_THRESHOLD).mean())
+    mean_diff = float(diff[water].mean())
+    if failing > MAX_FAILING or mean_diff > MAX_MEAN_DIFF:
         FAILURES.mkdir(exist_ok=True)
         Image.fromarray(np.concatenate([ref, img, np.repeat(np.clip(diff * 4, 0, 255).astype(np.uint8)[..., None], 3, 2)], 1)).save(
             FAILURES / f"golden-{name}.png"
         )
-    assert failing <= MAX_FAILING, f"{failing:.2%} of pixels differ from {path} (diff in {FAILURES})"
+    assert failing <= MAX_FAILING, f"{failing:.2%} of the water differs from {path} (diff in {FAILURES})"
+    assert mean_diff <= MAX_MEAN_DIFF, f"water differs from {path} by {mean_diff:.2f} levels on average (diff in {FAILURES})"
 
 
 def test_water_coverage_sees_the_horizon(make_synthetic_scene):
