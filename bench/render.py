@@ -13,6 +13,9 @@ search_solved_frames_per_s: the same candidates through fit.energy.Energy.render
   the search's default (colors="solve") runs per candidate: shading components, least-squares
   colour solve, shaded frame (not a target; the search's real rendering cost).
 video_frame_s_1080p: seconds per 1920x1080 frame at the video's settings (grid 512) (<= 0.25).
+video_frame_s_1080p_4balls: the same with four beach balls on the water (render.balls; issue 17:
+  <= 1.3 x the figure without), timed interleaved with plain frames
+  (video_frame_s_1080p_plain_interleaved) so that both see the same machine load.
 peak_rss_mb_4032x3024: peak memory of a process rendering one 4032x3024 frame (<= 2000).
 """
 
@@ -96,6 +99,36 @@ def bench_video() -> dict:
     return {"video_frame_s_1080p": r["median_s"], "video_frame_cpu_s_1080p": r["median_cpu_s"], "video_timing": r}
 
 
+#: Four beach balls on the bench scene's water (photo coordinates; radius m; colour).
+BENCH_BALLS = ((0.3, 0.8, 0.6, "#e8312a"), (0.55, 0.75, 0.5, "#ffcc00"), (0.7, 0.9, 0.8, "#2050ff"), (0.45, 0.95, 0.7, "#20c040"))
+
+
+def bench_video_balls() -> dict:
+    """video_frame_s_1080p with 4 balls (issue 17: target <= 1.3 x the figure without), measured
+    interleaved with the plain frame (the same warm-up, the same runs), so both see the same load."""
+    from stillwave.params import Params
+    from stillwave.render import Ball, RenderSettings, render_frame
+
+    images, _ = _scene(1920, 1080)
+    p = Params(windspeed=6.0, height=5.0, angle=88.0, fov=50.0, patch_size=256.0)
+    st = RenderSettings(grid=512)
+    balls = [Ball(*b) for b in BENCH_BALLS]
+    ts = iter(np.linspace(0, 7.9, 100))
+    plain, with_balls = [], []
+    import time
+
+    for k in range(6):  # the first of each is the warm-up
+        for out, bb in ((plain, ()), (with_balls, balls)):
+            t = float(next(ts))
+            t0 = time.perf_counter()
+            render_frame(images, p, t, size=(1920, 1080), settings=st, balls=bb)
+            if k:
+                out.append(time.perf_counter() - t0)
+    a, b = float(np.median(plain)), float(np.median(with_balls))
+    return {"video_frame_s_1080p_plain_interleaved": a, "video_frame_s_1080p_4balls": b,
+            "video_4balls_ratio": b / a, "video_4balls_runs_s": with_balls, "video_plain_runs_s": plain}
+
+
 def child_4k() -> None:
     from stillwave.params import Params
     from stillwave.render import RenderSettings, render_frame
@@ -121,8 +154,10 @@ def main() -> None:
     res = {"bench": "render", "machine": machine()}
     res.update(bench_search())
     res.update(bench_video())
+    res.update(bench_video_balls())
     res.update(bench_memory())
-    res["targets"] = {"search_frames_per_s": ">= 150", "video_frame_s_1080p": "<= 0.25", "peak_rss_mb_4032x3024": "<= 2000"}
+    res["targets"] = {"search_frames_per_s": ">= 150", "video_frame_s_1080p": "<= 0.25",
+                      "video_frame_s_1080p_4balls": "<= 1.3 x video_frame_s_1080p", "peak_rss_mb_4032x3024": "<= 2000"}
     emit(res, "render")
 
 
