@@ -34,6 +34,7 @@ _EXPORTS = {
     "VideoSettings": ".render",
     "StillSettings": ".render",
     "ViewerSettings": ".viewer",
+    "TimelapseSettings": ".timelapse.pipeline",  # the call: stillwave.timelapse.timelapse (a subpackage)
 }
 __all__ = list(_EXPORTS)
 

@@ -23,6 +23,7 @@ STAGE_MODULES = (
     "stillwave.commands.render",
     "stillwave.viewer.cli",
     "stillwave.commands.animate",
+    "stillwave.commands.timelapse",
 )
 
 

@@ -36,7 +36,7 @@ from .params import Params, params_from_json, params_to_json
 __all__ = [
     "Scene", "SCHEMA", "SCHEMA_VERSION", "create_scene", "as_scene", "SCENE_FILE", "MASK_FILE", "REFLECTION_FILE",
     "MASK_SHEET_FILE", "FIT_LOG_FILE", "FIT_STATE_FILE", "FIT_PLOT_FILE", "FIT_BEST_FILE", "VIDEO_FILE", "VIEWER_FILE",
-    "STAGE_FILES",
+    "STAGE_FILES", "TIMELAPSE_VIDEO_FILE", "TIMELAPSE_PARAMS_FILE", "LOOKS_DIR",
 ]
 
 SCHEMA = "stillwave-scene"
@@ -54,6 +54,11 @@ FIT_PLOT_FILE = "fit.png"
 FIT_BEST_FILE = "best.png"
 VIDEO_FILE = "loop.mp4"
 VIEWER_FILE = "viewer.html"
+#: What `stillwave timelapse` writes beside them: the cross-faded loop, the looks' parameter sets
+#: in the authors' demo format (a list, as their config.json), and each look's working scene.
+TIMELAPSE_VIDEO_FILE = "timelapse.mp4"
+TIMELAPSE_PARAMS_FILE = "timelapse.json"
+LOOKS_DIR = "looks"
 #: What the stages after `scene` write (`animate --force` clears them).
 STAGE_FILES = (MASK_FILE, REFLECTION_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_BEST_FILE, VIDEO_FILE, VIEWER_FILE,
                FIT_STATE_FILE)
@@ -267,6 +272,39 @@ class Scene:
             self.meta.setdefault("files", {})[self.look_key(kind, index)] = name
         if source:
             self.record(f"look.{index}", source=source)
+        self.save()
+
+    def look_dir(self, index: int) -> Path:
+        """The working scene folder of time-lapse look ``index`` (its texture, fit log and state):
+        ``looks/look_{index}`` (look 0 is this scene itself)."""
+        if index < 1:
+            raise ValueError("look 0 is the scene itself")
+        return self.root / LOOKS_DIR / f"look_{index}"
+
+    @property
+    def looks(self) -> list[dict[str, Any]]:
+        """The time-lapse's looks (name, colour source, per-look fit), [] for a scene without one."""
+        return [dict(x) for x in (self.meta.get("timelapse", {}).get("looks") or [])]
+
+    def set_timelapse(self, looks: Sequence[dict[str, Any]], params: Sequence[Params], *, source: str = "") -> None:
+        """Record a time-lapse: one parameter set per look (scene.json's params, and the authors' demo
+        format's list in TIMELAPSE_PARAMS_FILE) and what each look is (``looks``: JSON objects)."""
+        from .params import params_to_demo
+
+        if len(looks) != len(params) or len(params) < 2:
+            raise ValueError(f"a time-lapse needs one parameter set per look and at least 2 looks, got "
+                             f"{len(looks)} looks and {len(params)} sets")
+        atomic_write_text(self.root / TIMELAPSE_PARAMS_FILE,
+                          json.dumps([params_to_demo(p) for p in params], indent=2) + "\n")
+        self.meta.setdefault("files", {})["timelapse_params"] = TIMELAPSE_PARAMS_FILE
+        self.meta["timelapse"] = {"looks": [dict(x) for x in looks]}
+        self.meta["params"] = params_to_json(list(params))
+        self.record("timelapse", source=source or "stillwave timelapse")
+        self.save()
+
+    def set_timelapse_video(self) -> None:
+        """Name the rendered time-lapse (TIMELAPSE_VIDEO_FILE) in scene.json's files."""
+        self.meta.setdefault("files", {})["timelapse_video"] = TIMELAPSE_VIDEO_FILE
         self.save()
 
 
