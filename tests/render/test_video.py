@@ -67,3 +67,39 @@ def test_bad_output_names(scene_dir, tmp_path):
         r = subprocess.run([sys.executable, "-m", "stillwave", "render", str(scene_dir), "-o", str(tmp_path / name)],
                            capture_output=True, text=True, timeout=300)
         assert r.returncode == 2 and "Traceback" not in r.stderr and "error" in r.stderr
+
+
+def _steps(frames):
+    n = len(frames)
+    return np.array([np.abs(frames[(i + 1) % n].astype(int) - frames[i].astype(int)).mean() for i in range(n)])
+
+
+@pytest.mark.parametrize("ext", [".mp4", ".webm"])
+def test_encoded_wrap_is_as_smooth_as_any_step(tmp_path, make_synthetic_scene, ext):
+    """The step from the last decoded frame to the first (what a player shows when the loop
+    wraps) is at most 1.1x the median step between neighbouring frames. The loop's frames are
+    rotated so that its own (unencoded) wrap step is its median step: what is measured is the
+    encoder's. At crf 18 without mp4_loop_params (x264 keyint=250) the .mp4 wrap was 1.45x its median step."""
+    from stillwave.render import RenderSettings, SceneImages
+    from stillwave.render.video import iter_loop_frames, write_video
+    from stillwave.params import Params
+
+    ph, m, rf = make_synthetic_scene(256, 160, shore=0.45)
+    images = SceneImages.from_arrays(ph, m, rf)
+    raw = np.stack(list(iter_loop_frames(images, Params(height=3.0, angle=82.0, fov=50.0), seconds=2.0, fps=24.0,
+                                         size=(256, 160), settings=RenderSettings(grid=128))))
+    d = _steps(raw)
+    k = int(np.argmin(np.abs(d - np.median(d))))
+    raw = np.roll(raw, -(k + 1), axis=0)  # raw step k (median) is now the wrap
+    d = _steps(raw)
+    assert abs(d[-1] / np.median(d[:-1]) - 1.0) < 0.03
+    out = tmp_path / f"loop{ext}"
+    write_video(out, iter(raw), size=(256, 160), fps=24.0, n_frames=len(raw))
+    gen = imageio_ffmpeg.read_frames(str(out))
+    meta = next(gen)
+    dec = np.stack([np.frombuffer(b, np.uint8).reshape(160, 256, 3) for b in gen])
+    assert len(dec) == len(raw)
+    e = _steps(dec)
+    ratio = e[-1] / np.median(e[:-1])
+    print(f"{ext}: wrap step {e[-1]:.3f}, median step {np.median(e[:-1]):.3f} levels, ratio {ratio:.3f}")
+    assert ratio <= 1.1

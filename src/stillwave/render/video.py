@@ -90,6 +90,28 @@ def iter_loop_frames(
         yield render_frame(imgs, params, float(t), size=size, window=window, settings=st, balls=balls)
 
 
+#: Quantiser of the frames on either side of the loop's wrap in an .mp4 (mp4_loop_params).
+SEAM_QP = 6
+#: How many frames before the wrap are encoded at SEAM_QP.
+SEAM_FRAMES = 4
+
+
+def mp4_loop_params(n_frames: int) -> str:
+    """x264 options of a seamless .mp4 loop of n_frames: one keyframe (the first frame; no
+    scene-cut keyframes) and the wrap's two sides, the keyframe and the last SEAM_FRAMES frames,
+    at a fine fixed quantiser (SEAM_QP), the rest at the file's constant quality.
+
+    Between two P-frames the coding noise is mostly carried over (the encoder codes the change);
+    at the wrap the player goes from the last P-frame to the keyframe, whose noise is drawn
+    afresh, and at crf 18 the step from the last frame to the first was 1.41x the median step of
+    the bundled example's loop: a pop every time it wraps. With both sides nearly free of coding
+    noise the wrap is a step like any other (tests/render/test_video.py measures it)."""
+    if n_frames < 2 * SEAM_FRAMES + 2:
+        return f"keyint={max(n_frames, 1)}:scenecut=0"
+    return (f"keyint={n_frames}:scenecut=0:"
+            f"zones=0,0,q={SEAM_QP}/{n_frames - SEAM_FRAMES},{n_frames - 1},q={SEAM_QP}")
+
+
 def write_video(
     path: str | os.PathLike,
     frames: Iterator[np.ndarray],
@@ -112,7 +134,8 @@ def write_video(
             import imageio_ffmpeg
 
             if ext == ".mp4":
-                codec, params = "libx264", ["-preset", "medium", "-crf", "18", "-movflags", "+faststart"]
+                codec, params = "libx264", ["-preset", "medium", "-crf", "18", "-x264-params", mp4_loop_params(n_frames),
+                                            "-movflags", "+faststart"]
             else:
                 codec, params = "libvpx-vp9", ["-b:v", "0", "-crf", "32", "-row-mt", "1"]
             writer = imageio_ffmpeg.write_frames(
