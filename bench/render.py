@@ -2,16 +2,16 @@
 
     python bench/render.py            # prints one JSON object as its last line
 
-search_frames_per_s: 256x256 candidate frames per second, 64 parameter sets per call, as the
-  search renders them (target >= 150): at stillwave.fit.energy.VARIANTS["full"]'s settings (FFT
-  grid 128, 32-step march), of a real photo's water crop, with the scene images at the
-  resolution the search gives them (fit.energy._fit_resolution: the crop about 2x the render
-  size, here 512x320). Also reported: the same at FFT grid 256 (search_frames_per_s_grid256)
-  and with the images at 768x480 (search_frames_per_s_768x480, the headline until 2026-12-12's
-  third session: larger textures and march map than the search uses).
-search_solved_frames_per_s: the same candidates through fit.energy.Energy.render_solved, what
-  the search's default (colors="solve") runs per candidate: shading components, least-squares
-  colour solve, shaded frame (not a target; the search's real rendering cost).
+search_frames_per_s (the headline, issue 18): candidates per second through the search's real
+  path, fit.energy.Energy.render_solved (shading components, least-squares colour solve, shaded
+  frame) at the search phase's real size and grid: VARIANTS["cheap"] (128x128, FFT grid 128),
+  in batches of the default optimiser's population (DE, 20). search_frames_per_s_final: the same
+  for the refinement that ends the search (VARIANTS["full-bf16"]: 256x256, grid 128, JADE's 12).
+  Both with the scene images Energy itself derives (fit.energy._fit_resolution) from a 768x480
+  photo. render_batch_frames_per_s_256 (was the headline until issue 18): render_batch with given
+  colours at 256x256, 64 per call, which the search never runs; also at grid 256 and with the
+  images at 768x480. bench_scene says which scene each figure used (the shared photo
+  plasma-summer_1am.jpg, or a synthetic fallback where ../shared is absent).
 video_frame_s_1080p: seconds per 1920x1080 frame at the video's settings (grid 512) (<= 0.25).
 video_frame_s_1080p_4balls: the same with four beach balls on the water (render.balls; issue 17:
   <= 1.3 x the figure without), timed interleaved with plain frames
@@ -51,8 +51,15 @@ def _scene(width: int, height: int):
     return SceneImages.from_arrays(photo, mask, mirror_texture(photo, mask)), shore
 
 
+def _scene_name() -> str:
+    src = SHARED / "photos" / "plasma-summer_1am.jpg"
+    return f"photo {src.name}" if src.is_file() else "synthetic fallback (../shared/photos absent)"
+
+
 def bench_search(batch: int = 64) -> dict:
-    from stillwave.fit.energy import VARIANTS, _fit_resolution
+    from stillwave.fit.energy import VARIANTS, Energy, _fit_resolution
+    from stillwave.fit.search import FitConfig
+    from stillwave.fit.optimizers import make_optimizer
     from stillwave.params import Params
     from stillwave.render import RenderSettings, render_batch
 
@@ -60,30 +67,33 @@ def bench_search(batch: int = 64) -> dict:
     window = (0.0, shore, 1.0, 1.0)
     rng = np.random.default_rng(0)
     ps = [Params.from_unit(rng.random(22)) for _ in range(batch)]
-    v = VARIANTS["full"]  # the search's 256x256 renders
-    assert v.size == 256
-    search_images = _fit_resolution(photo_images, window, v.size)  # what fit.energy.Energy renders
-    cores = 2
-    out = {
-        "search_batch": batch,
-        "search_settings": {"grid": v.grid, "march_steps": v.march_steps, "images": list(search_images.size)},
-    }
+    scene = _scene_name()
+    out = {"bench_scene": {"search": f"{scene}, resized to 768x480, water below {shore:g} of the height"}}
+    # the search's real path: Energy.render_solved at each phase's variant and population
+    pop = getattr(make_optimizer("de"), "popsize", 20)
+    phases = (("", "cheap", pop), ("_final", FitConfig().refine_variant, FitConfig().refine_pop))
+    for key, name, n in phases:
+        v = VARIANTS[name]
+        e = Energy(photo_images, name, window=window)
+        r = timed(lambda: e.render_solved(ps[:n]), warmup=1, runs=7)
+        out[f"search_frames_per_s{key}"] = n / r["median_s"]
+        out[f"search_frames_per_s{key}_cpu_time_2_cores"] = 2 * n / r["median_cpu_s"]
+        out[f"search_ms_per_frame{key}"] = 1e3 * r["median_s"] / n
+        out[f"search_timing{key}"] = r
+        out[f"search_settings{key}"] = {"variant": name, "size": v.size, "grid": v.grid, "march_steps": v.march_steps,
+                                        "batch": n, "path": "Energy.render_solved (components + colour solve + shade)",
+                                        "images": list(e.images.size) if hasattr(e, "images") else None}
+    # render_batch with given colours at 256x256 (the headline before issue 18: not what the search runs)
+    v = VARIANTS["full"]
+    search_images = _fit_resolution(photo_images, window, v.size)
+    out["render_batch_settings"] = {"grid": v.grid, "march_steps": v.march_steps, "images": list(search_images.size),
+                                    "size": [256, 256], "batch": batch}
     for key, grid, images in (("", v.grid, search_images), ("_grid256", 256, search_images), ("_768x480", v.grid, photo_images)):
         st = RenderSettings(grid=grid, march_steps=v.march_steps)
         r = timed(lambda: render_batch(images, ps, 0.5, size=(256, 256), window=window, settings=st), warmup=1, runs=7)
-        out[f"search_frames_per_s{key}"] = batch / r["median_s"]
-        # frames per CPU-second times the cores: what 2 idle cores would give at the CPU time measured
-        out[f"search_frames_per_s{key}_cpu_time_2_cores"] = cores * batch / r["median_cpu_s"]
-        out[f"search_ms_per_frame{key}"] = 1e3 * r["median_s"] / batch
-        out[f"search_timing{key}"] = r
-    # what the search's default (colors="solve") really runs per candidate: the shading
-    # components, the least-squares colour solve and the shaded frame (fit.energy.render_solved)
-    from stillwave.fit.energy import Energy
-
-    e = Energy(photo_images, "full", window=window)
-    r = timed(lambda: e.render_solved(ps), warmup=1, runs=5)
-    out["search_solved_frames_per_s"] = batch / r["median_s"]
-    out["search_solved_timing"] = r
+        out[f"render_batch_frames_per_s_256{key}"] = batch / r["median_s"]
+        out[f"render_batch_frames_per_s_256{key}_cpu_time_2_cores"] = 2 * batch / r["median_cpu_s"]
+        out[f"render_batch_timing_256{key}"] = r
     return out
 
 
@@ -92,12 +102,15 @@ def bench_video() -> dict:
     from stillwave.render import RenderSettings, render_frame
 
     images, _ = _scene(1920, 1080)
+    _BENCH_SCENES["video"] = f"{_scene_name()}, resized to 1920x1080"
     p = Params(windspeed=6.0, height=5.0, angle=88.0, fov=50.0, patch_size=256.0)
     st = RenderSettings(grid=512)
     ts = iter(np.linspace(0, 7.9, 100))
     r = timed(lambda: render_frame(images, p, float(next(ts)), size=(1920, 1080), settings=st), warmup=1, runs=5)
     return {"video_frame_s_1080p": r["median_s"], "video_frame_cpu_s_1080p": r["median_cpu_s"], "video_timing": r}
 
+
+_BENCH_SCENES: dict = {}
 
 #: Four beach balls on the bench scene's water (photo coordinates; radius m; colour).
 BENCH_BALLS = ((0.3, 0.8, 0.6, "#e8312a"), (0.55, 0.75, 0.5, "#ffcc00"), (0.7, 0.9, 0.8, "#2050ff"), (0.45, 0.95, 0.7, "#20c040"))
@@ -156,7 +169,10 @@ def main() -> None:
     res.update(bench_video())
     res.update(bench_video_balls())
     res.update(bench_memory())
-    res["targets"] = {"search_frames_per_s": ">= 150", "video_frame_s_1080p": "<= 0.25",
+    res["bench_scene"].update(_BENCH_SCENES, video_4balls=f"{_scene_name()}, resized to 1920x1080",
+                              memory=f"{_scene_name()}, resized to 4032x3024")
+    res["load_avg_at_end"] = __import__("os").getloadavg()
+    res["targets"] = {"search_frames_per_s": ">= 150 (set when the figure was render_batch at 256x256)", "video_frame_s_1080p": "<= 0.25",
                       "video_frame_s_1080p_4balls": "<= 1.3 x video_frame_s_1080p", "peak_rss_mb_4032x3024": "<= 2000"}
     emit(res, "render")
 

@@ -282,8 +282,10 @@ class NetPredictor:
     backend:
     - "onnxruntime" (the default where it is installed, "auto"): the network is exported
       from the PyTorch model once per patch size (in memory, about 2 s) and run by ONNX
-      Runtime's CPU provider; measured here about 3x less CPU per 512x512 patch than eager
-      PyTorch, with the same probabilities up to float rounding (tests/segment/test_infer.py);
+      Runtime's CPU provider; about 4x less CPU per 512x512 patch than eager PyTorch (measured
+      4.2x: 0.41 vs 1.73 CPU-s per patch, median of 3, 2 threads, bench/segment.py
+      --backend-ratio, 2026-12-16 on the 2-core machine at load 24), with the same
+      probabilities up to float rounding (tests/segment/test_infer.py);
     - "torch": eager PyTorch in channels_last (about 20% less CPU than the default layout);
       ``jit=True`` traces and freezes it first (measured: no gain per patch, off).
     threads: intra-op threads (default: torch's setting, i.e. the machine's cores)."""
