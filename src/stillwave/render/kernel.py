@@ -24,7 +24,7 @@ from .layout import (
     FIELD_SX, FIELD_SZ, N_COMPONENTS, N_FIELDS, N_SCRATCH, S_ALPHA, S_DX, S_DY, S_DZ, S_FRESNEL, S_INV_DY, S_LOD,
     S_PX, S_PY, S_PZ, S_RX, S_RY, S_RZ, S_TU, S_TV, S_X, S_Z,
     BALL_CB, BALL_CG, BALL_CR, BALL_NX, BALL_NY, BALL_NZ, BALL_R, BALL_X, BALL_Y, BALL_Z, S_BALL_I, S_BALL_T,
-    S_REFR_B, S_REFR_G, S_REFR_R, S_REFR_W,
+    S_REFR_B, S_REFR_G, S_REFR_R, S_REFR_W, N_SCRATCH_BALLS,
 )
 from .balls import BALL_CAP, BALL_FLOAT, BALL_GORES, BALL_WHITE, UNDERWATER_LENGTH
 from .shading import SCHLICK_F0, SH_C0, SH_C1, REFLECT_TEXTURE_WEIGHT, WATER_IOR
@@ -814,8 +814,11 @@ def shade_frames(frames, surfaces, scene, opts, out_img, comps):
     stride = opts.row_stride
     n_rows = nb_frames * hh
     n_items = (n_rows + ROWS_PER_ITEM - 1) // ROWS_PER_ITEM
+    # the balls' scratch columns only where there are balls (the search's 256-pixel rows keep
+    # their 24 KB of scratch in L1)
+    ncol = N_SCRATCH_BALLS if frames.balls.shape[1] > 0 and opts.mode == 0 else N_SCRATCH
     for it in nb.prange(n_items):
-        sc = np.empty((ww, N_SCRATCH))
+        sc = np.empty((ww, ncol))
         act = np.empty(ww, dtype=np.int64)
         icells = np.empty(nlev)
         for k in range(it * ROWS_PER_ITEM, min(n_rows, (it + 1) * ROWS_PER_ITEM)):

@@ -62,7 +62,8 @@ S_TU, S_TV = 8, 9  #: reflection texture coordinates (phase 4 with balls: S_TU <
 S_BALL_T, S_BALL_I = 10, 11  #: the ball seen directly along the view ray
 S_REFR_W = 12  #: weight exp(-t / UNDERWATER_LENGTH) of the ball seen along the refracted ray (0: none)
 S_REFR_R, S_REFR_G, S_REFR_B = 13, 14, 15  #: its colour
-N_SCRATCH = 16  #: columns per pixel (all used with balls; 16 float64 = two cache lines)
+N_SCRATCH = 12  #: columns per pixel without balls (10 used; a 256-pixel row's 24 KB stay in L1)
+N_SCRATCH_BALLS = 16  #: columns per pixel of a frame with balls (all used)
 
 # --- a ball's state in one frame (kernel.ball_states), BALL_SIZE float64 ----------------------
 BALL_X, BALL_Y, BALL_Z = 0, 1, 2  #: centre (m)
