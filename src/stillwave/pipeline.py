@@ -180,6 +180,10 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         times["segment"] = time.perf_counter() - t
         scene = Scene.open(out)
         check_water(scene.mask(), what="your mask" if s.mask else "the photo", hint="" if s.mask else None)
+        if s.balls:  # a ball off the water is refused now, not after the fit
+            from .render.balls import check_balls_on_water
+
+            check_balls_on_water(s.balls, scene.mask())
 
         # 3. reflection texture
         banner("reflect", "predicting the reflection texture")
