@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import imageio_ffmpeg
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -33,6 +34,29 @@ def _animate(photo, out, *extra):
     return r
 
 
+def _check_loop(frames, mask):
+    """The loop's water moves, its land does not, and the last frame leads back to the first."""
+    from scipy.ndimage import binary_erosion
+
+    # away from the shoreline (the water's edge is blended, and H.264 smears a few pixels)
+    water = binary_erosion(mask >= 255, iterations=3)
+    land = binary_erosion(mask == 0, iterations=3)
+    assert water.sum() > 500 and land.sum() > 500
+
+    def d(a, b, where):
+        return float(np.abs(a - b).max(axis=2)[where].mean())
+
+    steps = [d(frames[i], frames[i + 1], water) for i in range(len(frames) - 1)]
+    wrap = d(frames[-1], frames[0], water)
+    half = d(frames[0], frames[len(frames) // 2], water)
+    assert half > 1.0 and min(steps) > 0.25, (half, steps)  # the water moves, and in every frame
+    # the step from the last frame back to the first is an ordinary step, not a jump
+    assert wrap <= 1.5 * float(np.median(steps)), (wrap, steps)
+    assert wrap < half, (wrap, half)
+    for f in frames[1:]:
+        assert d(f, frames[0], land) < 1.0  # the land stays (up to the codec's noise)
+
+
 @pytest.mark.slow
 def test_animate_end_to_end(small_photo, tmp_path):
     out1, out2 = tmp_path / "a", tmp_path / "b"
@@ -46,7 +70,9 @@ def test_animate_end_to_end(small_photo, tmp_path):
     assert Image.open(out1 / "reflection.png").size == (320, 200)
     gen = imageio_ffmpeg.read_frames(str(out1 / "loop.mp4"))
     meta = next(gen)
-    assert tuple(meta["size"]) == (320, 200) and sum(1 for _ in gen) == 10
+    frames = [np.frombuffer(f, np.uint8).reshape(200, 320, 3).astype(np.int16) for f in gen]
+    assert tuple(meta["size"]) == (320, 200) and len(frames) == 10
+    _check_loop(frames, np.asarray(Image.open(out1 / "mask.png").convert("L")))
     assert "<canvas" in (out1 / "viewer.html").read_text()
     p1 = s.params()
     # --resume on a finished run keeps everything and does no work again

@@ -65,7 +65,7 @@ def test_resume_without_state(scene_dir):
     assert main(["fit", str(scene_dir), "--resume", "--quiet"]) == 2
 
 
-def test_interrupted_fit_keeps_best(scene_dir):
+def test_interrupted_fit_keeps_best(scene_dir, tmp_path, capsys):
     env = dict(os.environ)
     cmd = [sys.executable, "-m", "stillwave", "fit", str(scene_dir), "--budget-seconds", "120", "--quiet"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
@@ -82,3 +82,15 @@ def test_interrupted_fit_keeps_best(scene_dir):
     p = Scene.open(scene_dir).params()[0]
     assert p == Params.from_dict(st["best"])
     assert b"--resume" in err
+    # the saved energy is the saved parameters' (a bound that can fail, issue 18): the search's
+    # energy of st["best"], no worse than the start's (Params(), which the search evaluates first)
+    assert st["variant"] == "cheap"  # two seconds into a 120 s fit: the refinement has not begun
+    pf = tmp_path / "best.json"
+    dump_params_file(str(pf), Params.from_dict(st["best"]))
+    assert main(["energy", str(scene_dir), "--params", str(pf)]) == 0
+    again = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["energy"]
+    assert st["energy"] == pytest.approx(again, rel=1e-6)
+    dump_params_file(str(pf), Params())
+    assert main(["energy", str(scene_dir), "--params", str(pf)]) == 0
+    start = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["energy"]
+    assert st["energy"] <= start + 1e-9

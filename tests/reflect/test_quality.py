@@ -4,7 +4,8 @@ is close to its source.
 The renderer multiplies the reflection by the water colour per channel (C = R·(F + (1 − F)·oc)),
 so from the water alone the texture's colour is only known up to a per-channel gain, which the
 fit stage solves later (the water colour). "Close" is therefore tested twice: plainly, against
-the baselines (the rendered patch itself and its best blur), and up to a per-channel affine
+the baselines (the rendered patch itself, its best blur, and the best of either times the best
+global gain), and up to a per-channel affine
 colour map, where it must match the source's structure.
 """
 
@@ -62,6 +63,11 @@ def test_calm_water_gives_back_its_source_texture():
     ident = float(np.abs(x - y).mean())
     blur = min(float(np.abs(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]) - y).mean()) for s in (1, 2, 4, 8))
     assert l1 < 0.8 * min(ident, blur), (l1, ident, blur)
+    # and beats the best blur x gain (the input, or its best Gaussian blur, times the best global
+    # gain, both chosen on these very pairs): "input x a gain" must not pass (issue 18)
+    blurred = [x] + [np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]) for s in (1, 2, 4, 8)]
+    blur_gain = min(float(np.abs(np.clip(b * g, 0, 1) - y).mean()) for b in blurred for g in np.arange(1.0, 6.01, 0.25))
+    assert l1 < blur_gain, (l1, blur_gain)
     # up to the colour the water hides, the texture is the source's
     l1_affine = float(np.mean([np.abs(_affine_fit(pi, yi) - yi).mean() for pi, yi in zip(p, y)]))
     assert l1_affine < 0.05, l1_affine
