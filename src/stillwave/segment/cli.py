@@ -1,4 +1,5 @@
-"""`stillwave segment PHOTO|SCENE [-o DIR] [--mask FILE]`: the water mask of a scene (paper §2)."""
+"""`stillwave segment PHOTO|SCENE [-o DIR] [--mask FILE] [--water X,Y] [--land X,Y] [--scribble PNG]`:
+the water mask of a scene (paper §2), and a person's hints on it (segment/hints.py)."""
 
 from __future__ import annotations
 
@@ -27,12 +28,18 @@ def register(subparsers) -> None:
     p.add_argument("--weights", metavar="FILE", help="segmentation weights (safetensors) to use instead of the shipped ones")
     p.add_argument("--force", action="store_true", help="replace an existing scene in DIR")
     p.add_argument("--no-sheet", action="store_true", help="do not write the contact sheet mask_sheet.jpg")
-    p.add_argument("--max-edge", type=int, default=4096, metavar="PX",
-                   help="longest edge of the finest pyramid level (default 4096; smaller is faster)")
+    p.add_argument("--max-edge", type=int, default=2048, metavar="PX",
+                   help="longest edge of the finest pyramid level (default 2048; smaller is faster)")
     p.add_argument("--batch", type=int, default=4, metavar="N", help="patches per network call (default 4)")
     p.add_argument("--min-changed", type=int, default=1, metavar="PX",
                    help="re-segment a patch only if at least PX of its pixels changed by more than 0.2 at the "
                         "previous level (default 1, the paper's rule; larger is faster)")
+    p.add_argument("--water", action="append", default=[], metavar="X,Y",
+                   help="hint: this pixel of the photo (x to the right, y down) is water; the mask is refined "
+                        "around it (repeatable). On a scene that has a mask, that mask is refined")
+    p.add_argument("--land", action="append", default=[], metavar="X,Y", help="hint: this pixel is not water (repeatable)")
+    p.add_argument("--scribble", metavar="PNG",
+                   help="hints painted on a photo-sized PNG: blue = water, red = land, other pixels no hint")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=run)
 
@@ -60,9 +67,16 @@ def run(args: argparse.Namespace) -> int:
     say = (lambda *_: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     if args.mask and not Path(args.mask).is_file():
         raise InputError(f"mask not found: {args.mask}")
+    from .hints import Hints, photo_size
+
+    hints = Hints.from_strings(args.water, args.land, args.scribble)
     settings = SegmentSettings(max_edge=args.max_edge, batch=args.batch, min_changed=args.min_changed,
-                               weights=args.weights, sheet=not args.no_sheet)
+                               weights=args.weights, sheet=not args.no_sheet,
+                               water=hints.water, land=hints.land, scribble=hints.scribble)
     settings.validate()
+    src = Path(args.input)
+    if hints and src.is_file() and args.out:
+        hints.validate(photo_size(src))  # before the new scene folder is made
     scene = _open_or_create(args)
     segment_scene(scene, settings, mask=args.mask, progress=say)
     return 0

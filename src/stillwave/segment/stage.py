@@ -24,8 +24,8 @@ __all__ = ["SegmentSettings", "SegmentOutput", "segment_scene", "contact_sheet"]
 class SegmentSettings:
     """How the water is found; the defaults are the paper's (and `stillwave segment`'s)."""
 
-    max_edge: int = 4096
-    """longest edge of the finest pyramid level (at least 512; smaller is faster)"""
+    max_edge: int = 2048
+    """longest edge of the finest pyramid level (at least 512; smaller is faster; 2048 since issue 15)"""
     batch: int = 4
     """patches per network call"""
     min_changed: int = 1
@@ -34,6 +34,19 @@ class SegmentSettings:
     """segmentation weights (safetensors) instead of the shipped ones"""
     sheet: bool = True
     """also write the contact sheet mask_sheet.jpg (photo | mask | overlay)"""
+    water: tuple[tuple[int, int], ...] = ()
+    """hints: "this is water" clicks, (x, y) in photo pixels; the mask is refined around them (segment/hints.py)"""
+    land: tuple[tuple[int, int], ...] = ()
+    """hints: "this is land" clicks, (x, y) in photo pixels"""
+    scribble: str | Path | None = None
+    """hints: a photo-sized PNG, blue = water, red = land"""
+
+    def hints(self):
+        """The hints as a segment.hints.Hints (false when there are none)."""
+        from .hints import Hints
+
+        return Hints(tuple(tuple(int(v) for v in p) for p in self.water),
+                     tuple(tuple(int(v) for v in p) for p in self.land), self.scribble)
 
     def validate(self) -> None:
         if self.weights is not None and not Path(self.weights).is_file():
@@ -44,6 +57,7 @@ class SegmentSettings:
             raise InputError("--batch must be at least 1")
         if self.min_changed < 1:
             raise InputError("--min-changed must be at least 1")
+        self.hints().validate()  # the points' form and the scribble's file; their place needs the photo
 
 
 @dataclass(frozen=True)
@@ -100,6 +114,9 @@ def segment_scene(scene: Scene | str | Path, settings: SegmentSettings = Segment
     if mask is not None and not Path(mask).is_file():
         raise InputError(f"mask not found: {mask}")
     scene = as_scene(scene)
+    hints = settings.hints()
+    if hints:
+        hints.validate(scene.size)  # outside the photo, a scribble of another size: refused before any write
     photo = scene.photo()
     t0 = time.perf_counter()
     sheet = None
@@ -109,12 +126,22 @@ def segment_scene(scene: Scene | str | Path, settings: SegmentSettings = Segment
         w, h = scene.size
         m = load_mask(mask, shape=(h, w))
         source = f"file:{mask}"
+        if hints:
+            from .hints import refine_mask
+
+            m = refine_mask(photo, m, hints)
+            source = f"hints on file:{mask}"
         scene.set_mask(m, source=source)
         frac = water_fraction(m)
         say(f"mask from {mask}: {frac * 100:.1f}% water")
         if settings.sheet:
             sheet = _write_sheet(scene, photo, m)
         return SegmentOutput(scene.file(MASK_FILE), sheet, frac, time.perf_counter() - t0, source)
+
+    if hints and scene.has("mask"):
+        from .hints import refine_scene_mask
+
+        return refine_scene_mask(scene, photo, hints, sheet=settings.sheet, write_sheet=_write_sheet, say=say)
 
     from .build import WATER_WEIGHTS, build_water
     from .infer import PatchSettings, segment_water
@@ -126,11 +153,18 @@ def segment_scene(scene: Scene | str | Path, settings: SegmentSettings = Segment
                         progress=say)
     if settings.sheet:
         sheet = _write_sheet(scene, photo, res.mask)  # also when no water is found: a look shows why
-    check_water(res.mask)  # before set_mask: a later stage must not trust an empty mask
-    scene.set_mask(res.mask, source="segment")
+    mask_out, source = res.mask, "segment"
+    if hints:
+        from .hints import refine_mask
+
+        mask_out, source = refine_mask(photo, res.mask, hints), "hints on segment"
+        if settings.sheet:
+            sheet = _write_sheet(scene, photo, mask_out)
+    check_water(mask_out)  # before set_mask: a later stage must not trust an empty mask
+    scene.set_mask(mask_out, source=source)
     scene.record("segment", weights=str(settings.weights or WATER_WEIGHTS.name), levels=res.levels,
                  patches=res.patches, seconds=round(time.perf_counter() - t0, 2),
-                 water_fraction=round(res.water_fraction, 4))
+                 water_fraction=round(water_fraction(mask_out), 4), **({"hints": hints.record()} if hints else {}))
     scene.save()
-    say(f"water: {res.water_fraction * 100:.1f}% of the photo, {res.seconds:.1f} s; wrote {scene.file(MASK_FILE)}")
-    return SegmentOutput(scene.file(MASK_FILE), sheet, res.water_fraction, res.seconds, "segment")
+    say(f"water: {water_fraction(mask_out) * 100:.1f}% of the photo, {res.seconds:.1f} s; wrote {scene.file(MASK_FILE)}")
+    return SegmentOutput(scene.file(MASK_FILE), sheet, water_fraction(mask_out), res.seconds, source)
