@@ -23,7 +23,7 @@ def test_energy_deterministic_and_terms(synth, backbone):
     a = e([TRUTH, Params()])
     b = e([TRUTH, Params()])
     np.testing.assert_array_equal(a.energy, b.energy)
-    np.testing.assert_allclose(a.energy, a.dists + a.hist)
+    np.testing.assert_allclose(a.energy, a.dists + a.hist + e.detail_weight * a.detail)
     assert e.target.shape == (128, 128, 3)
 
 
