@@ -19,9 +19,9 @@ from stillwave.reflect.infer import TOP, headroom, predict_reflection
 from stillwave.reflect.net import NORM_REF, NetConfig, ReflectionUNet, normalise_pair, water_mean
 
 
-def _bright_net(level: float) -> ReflectionUNet:
-    """A small colour-normalised network whose output is `level` everywhere (far above 1)."""
-    net = ReflectionUNet(NetConfig(4, 4, 4, 4, norm_ref=NORM_REF)).eval()
+def _bright_net(level: float, norm_ref: float = NORM_REF) -> ReflectionUNet:
+    """A small network whose output is `level` everywhere (far above 1)."""
+    net = ReflectionUNet(NetConfig(4, 4, 4, 4, norm_ref=norm_ref)).eval()
     last = net.dec1[-1]
     with torch.no_grad():
         last.weight.zero_()
@@ -67,10 +67,11 @@ def test_headroom_never_reaches_254_and_keeps_each_pixels_colour():
     np.testing.assert_allclose(headroom(dim, water), dim, atol=1e-7)
 
 
+@pytest.mark.parametrize("norm_ref", [0.0, NORM_REF])
 @pytest.mark.parametrize("level", [1.5, 8.0, 60.0])
-def test_the_normalised_network_cannot_saturate_the_texture(level):
+def test_the_network_cannot_saturate_the_texture(level, norm_ref):
     photo, mask = _photo((0.7, 0.72, 0.75))
-    tex = predict_reflection(photo, mask, _bright_net(level))
+    tex = predict_reflection(photo, mask, _bright_net(level, norm_ref))
     water = mask >= 128
     assert tex[water].max() < 254  # realism_judge's "clipped" is 0
     assert tex[water].max() >= 200  # and the headroom is used, not thrown away
@@ -114,17 +115,20 @@ def test_components_shaded_again_match_the_renderer():
     assert np.abs(again - x).max() <= 1.0
 
 
+COLOUR_WEIGHTS = DEFAULT_WEIGHTS.with_name("reflect_unet_colour.safetensors")
+
+
 @pytest.mark.slow
-@pytest.mark.skipif(not DEFAULT_WEIGHTS.is_file(), reason="no trained weights shipped yet")
+@pytest.mark.skipif(not COLOUR_WEIGHTS.is_file(), reason="the colour-normalised weights are not shipped")
 @pytest.mark.parametrize(
     "name,color",
     [("brown river", (0.45, 0.33, 0.2)), ("green lake", (0.25, 0.4, 0.3)), ("blue sea", (0.15, 0.3, 0.5)), ("sunset", (0.8, 0.45, 0.3))],
 )
-def test_the_shipped_texture_keeps_the_waters_colour(name, color):
+def test_the_colour_normalised_texture_keeps_the_waters_colour(name, color):
     from stillwave.reflect.build import load_net
 
-    net = load_net()
-    assert net.cfg.norm_ref > 0, "the shipped weights are the colour-normalised network"
+    net = load_net(COLOUR_WEIGHTS)
+    assert net.cfg.norm_ref > 0, "reflect_unet_colour is the colour-normalised network"
     photo, mask = _photo(color, seed=3)
     tex = predict_reflection(photo, mask, net)
     water = mask >= 128

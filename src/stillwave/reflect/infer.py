@@ -242,9 +242,11 @@ def predict_reflection(
     if not (mask >= WATER_THRESHOLD).any():
         raise NoWaterError("the water mask is empty: there is no water to take a reflection from")
     norm_ref = float(getattr(net.cfg, "norm_ref", 0.0)) if isinstance(net, ReflectionUNet) else 0.0
-    if isinstance(net, ReflectionUNet):
+    unet = isinstance(net, ReflectionUNet)
+    if unet:
         net = fuse_batchnorm(net)
-    predict = _torch_predictor(net, None if norm_ref > 0 else 1.0) if isinstance(net, torch.nn.Module) else net
+    # A ReflectionUNet's output is not clamped at 1: headroom() below makes it storable (issue 14).
+    predict = _torch_predictor(net, None if unet else 1.0) if isinstance(net, torch.nn.Module) else net
     h, w = mask.shape
     scale = 1.0 if not s.work_size or max(h, w) <= s.work_size else s.work_size / max(h, w)
     if scale < 1.0:
@@ -263,7 +265,9 @@ def predict_reflection(
         x *= norm_ref / mu
     tex, wsum = stitch_patches(x, water, predict, overlap=s.overlap, sigma=s.sigma, batch=s.batch)
     if norm_ref > 0:
-        tex = headroom(tex * (mu / norm_ref), water & (wsum > 0))
+        tex = tex * (mu / norm_ref)
+    if unet:
+        tex = headroom(tex, water & (wsum > 0))
     tex8 = np.clip(np.round(tex * 255.0), 0, 255).astype(np.uint8)
     tex8 = inpaint_non_water(tex8, ~water | (wsum <= 0), radius=s.inpaint_radius, coarse_size=s.inpaint_size)
     if scale < 1.0:
