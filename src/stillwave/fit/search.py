@@ -347,8 +347,12 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         reserve = max(3 * t_full, config.rescore_share * (config.budget_seconds or 0.0))
     search_seconds = None
     if config.budget_seconds is not None:
-        # no floor: a set-up that used the budget leaves no search (the fit still ends in time)
-        search_seconds = max(0.0, config.budget_seconds - (time.perf_counter() - t0) - reserve)
+        # no floor: a set-up that used the budget leaves no search (the fit still ends in time); but
+        # when little time is left the final rescoring may keep at most a quarter of it, so a short
+        # budget on a slow machine still searches instead of spending all it has left on the reserve
+        remaining = max(0.0, config.budget_seconds - (time.perf_counter() - t0))
+        reserve = min(reserve, 0.25 * remaining)
+        search_seconds = remaining - reserve
     refine_seconds = 0.0
     if refine is not None and search_seconds is not None:
         refine_seconds = config.refine_share * search_seconds
