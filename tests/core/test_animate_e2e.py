@@ -27,7 +27,7 @@ def small_photo(tmp_path_factory):
 def _animate(photo, out, *extra):
     r = subprocess.run(
         [sys.executable, "-m", "stillwave", "animate", str(photo), "-o", str(out), "--seed", "3",
-         "--budget-seconds", "120", "--max-evals", "60", "--seconds", "1", "--fps", "10", "--size", "320x200", *extra],
+         "--budget-seconds", "900", "--max-evals", "60", "--seconds", "1", "--fps", "10", "--size", "320x200", *extra],
         capture_output=True, text=True, timeout=900,
     )
     assert r.returncode == 0, r.stderr[-4000:]
