@@ -139,6 +139,12 @@ def test_cli_ball_option_and_scene_json(tmp_path, make_synthetic_scene):
                        timeout=600)
     assert r.returncode == 2 and "not on the water" in r.stderr and "Traceback" not in r.stderr
     assert (d / "scene.json").read_bytes() == before
+    # a ball on the water but another option refused (checked after the balls): still nothing stored
+    for bad in (["--size", "foo"], ["--grid", "100"]):
+        r = subprocess.run(cmd[:-4] + ["-o", str(tmp_path / "x.png"), "--ball", "0.5,0.8", "--set", "height=3",
+                                       "--set", "angle=80"] + bad, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 2 and "Traceback" not in r.stderr, (bad, r.stderr)
+        assert (d / "scene.json").read_bytes() == before, bad
     with_ball = tmp_path / "ball.png"
     r = subprocess.run(cmd + ["-o", str(with_ball), "--ball", "0.5,0.8,0.5,yellow", "--ball", "0.3,0.7"],
                        capture_output=True, text=True, timeout=600)

@@ -75,19 +75,26 @@ def run(args) -> int:
         cam = Camera.from_params(params if params is not None else scene_params(scene, args.index),
                                  scene.size[0] / scene.size[1])
         check_balls_on_water(balls, scene.mask(), cam)
-        scene.set_balls(balls)
+    else:
+        balls = None  # the scene's own
     common = dict(size=parse_size(args.size) if args.size else None, seconds=args.seconds, index=args.index,
                   grid=args.grid, spectrum=args.spectrum, seed=args.seed, march_steps=args.march_steps,
-                  fresnel=args.fresnel)
+                  fresnel=args.fresnel, balls=balls)
     say = None if args.quiet else (lambda m: print(m, file=sys.stderr))
+    # --ball / --no-balls change scene.json only once the render has succeeded: a refused or
+    # interrupted command leaves the scene as it was
     if ext in STILL_FORMATS:
         r = render_still(scene, out, StillSettings(time=args.time, **common), params=params, notify=say)
+        if balls is not None:
+            scene.set_balls(balls)
         if not args.quiet:
             print(f"wrote {out} ({r.size[0]}x{r.size[1]}, t = {args.time:g} s) in {r.seconds:.1f} s")
         return 0
     # the even-sides note is printed even with --quiet (it says the output is not the size asked for)
     r = render_video(scene, out, VideoSettings(fps=args.fps, **common), params=params, progress=not args.quiet,
                      notify=lambda m: print(m, file=sys.stderr) if (say or "even sides" in m) else None)
+    if balls is not None:
+        scene.set_balls(balls)
     if not args.quiet:
         print(f"wrote {out} ({r.size[0]}x{r.size[1]}, {r.frames} frames, {args.seconds:g} s loop) in {r.seconds:.1f} s")
     return 0
