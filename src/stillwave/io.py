@@ -23,6 +23,7 @@ from .errors import InputError
 __all__ = [
     "MAX_PIXELS",
     "MIN_SIDE",
+    "image_header",
     "load_photo",
     "load_mask",
     "load_rgb",
@@ -132,6 +133,40 @@ def _open_image(path: str | os.PathLike, what: str) -> Image.Image:
     return im
 
 
+def image_header(path: str | os.PathLike) -> tuple[str | None, int, str]:
+    """(format, EXIF orientation (1 when absent), mode) of an image file that :func:`_open_image`
+    accepted, read from its header under the same pixel limit (no decompression-bomb warning for a
+    photo the loader took)."""
+    old = Image.MAX_IMAGE_PIXELS
+    Image.MAX_IMAGE_PIXELS = MAX_PIXELS
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            with Image.open(path) as im:
+                try:
+                    orientation = int(im.getexif().get(0x0112, 1) or 1)
+                except Exception:
+                    orientation = 1
+                return im.format, orientation, im.mode
+    finally:
+        Image.MAX_IMAGE_PIXELS = old
+
+
+def _orient(a: np.ndarray, orientation: int) -> np.ndarray:
+    """Apply an EXIF orientation to an array as ``ImageOps.exif_transpose`` does to an image."""
+    t = (1, 0) + tuple(range(2, a.ndim))
+    ops = {
+        2: lambda x: x[:, ::-1],  # FLIP_LEFT_RIGHT
+        3: lambda x: x[::-1, ::-1],  # ROTATE_180
+        4: lambda x: x[::-1],  # FLIP_TOP_BOTTOM
+        5: lambda x: x.transpose(t),  # TRANSPOSE
+        6: lambda x: np.rot90(x, -1),  # ROTATE_270 (90 degrees clockwise)
+        7: lambda x: x[::-1, ::-1].transpose(t),  # TRANSVERSE
+        8: lambda x: np.rot90(x, 1),  # ROTATE_90
+    }
+    return np.ascontiguousarray(ops[orientation](a)) if orientation in ops else a
+
+
 def _to_rgb8(im: Image.Image) -> np.ndarray:
     """Any PIL mode -> (H, W, 3) uint8 sRGB (alpha composited over black is wrong for photos; it is dropped)."""
     mode = im.mode
@@ -184,12 +219,18 @@ def load_photo(path: str | os.PathLike, *, what: str = "photo") -> np.ndarray:
     im = _open_image(path, what)
     fmt = im.format
     try:
+        orientation = int(im.getexif().get(0x0112, 1) or 1)
+    except Exception:
+        orientation = 1
+    try:
         im = ImageOps.exif_transpose(im)
     except Exception:
-        pass  # a broken EXIF block is no reason to refuse the pixels
+        orientation = 1  # a broken EXIF block is no reason to refuse the pixels
     arr = None
     if fmt == "PNG" and im.mode.startswith("I;16") or (fmt == "PNG" and im.mode in ("RGB", "RGBA") and _png_bit_depth(path) == 16):
         arr = _load_16bit_png_rgb(Path(path))
+        if arr is not None:  # OpenCV read the stored (unrotated) pixels: rotate them as PIL did
+            arr = _orient(arr, orientation)
     if arr is None:
         arr = _to_rgb8(im)
     h, w = arr.shape[:2]
@@ -231,6 +272,9 @@ def load_mask(path: str | os.PathLike, *, shape: tuple[int, int] | None = None, 
     else:
         m = np.asarray(im.convert("L"))
     m = np.ascontiguousarray(m, dtype=np.uint8)
+    if m.max() == 1:
+        # a label mask (0 = land, 1 = water), as labelling tools write: water is white here
+        m = m * np.uint8(255)
     if shape is not None and m.shape != tuple(shape):
         raise InputError(
             f"{what} {path} is {m.shape[1]}x{m.shape[0]} but the photo is {shape[1]}x{shape[0]}: they must be the same size"

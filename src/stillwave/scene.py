@@ -25,11 +25,10 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from PIL import Image
 
 from . import __version__
 from .errors import InputError
-from .io import atomic_write_bytes, atomic_write_text, load_mask, load_photo, load_rgb, save_png
+from .io import atomic_write_bytes, atomic_write_text, image_header, load_mask, load_photo, load_rgb, save_png
 from .masks import water_fraction
 from .params import Params, params_from_json, params_to_json
 
@@ -313,6 +312,23 @@ def as_scene(scene: "Scene | str | Path") -> Scene:
     return scene if isinstance(scene, Scene) else Scene.open(scene)
 
 
+#: Every file and folder a stage writes into a scene folder (what replacing a scene removes).
+OUTPUT_FILES = STAGE_FILES + (MASK_SHEET_FILE, TIMELAPSE_VIDEO_FILE, TIMELAPSE_PARAMS_FILE)
+
+
+def _clear_outputs(root: Path) -> None:
+    """Remove what the stages wrote into ``root`` (only stillwave's own names: nothing of the user's)."""
+    import shutil
+
+    for name in OUTPUT_FILES:
+        f = root / name
+        if f.is_file() or f.is_symlink():
+            f.unlink()
+    looks = root / LOOKS_DIR
+    if looks.is_dir() and not looks.is_symlink():
+        shutil.rmtree(looks)
+
+
 def create_scene(
     photo_path: str | Path,
     out: str | Path,
@@ -345,11 +361,13 @@ def create_scene(
     except OSError as e:
         raise InputError(f"cannot create output folder {out}: {e.strerror}") from None
 
+    if force and Scene.is_scene(out):
+        # the replaced scene's outputs belong to another photo: none of them may survive into the new
+        # scene (a `fit --resume` would resume the other photo's state, `animate --resume` keep its video)
+        _clear_outputs(out)
+
     # A JPEG that needs no rotation is kept byte for byte; anything else becomes a PNG.
-    with Image.open(photo_path) as im:
-        fmt = im.format
-        orientation = im.getexif().get(0x0112, 1) if hasattr(im, "getexif") else 1
-        mode = im.mode
+    fmt, orientation, mode = image_header(photo_path)
     if fmt == "JPEG" and orientation in (1, None) and mode == "RGB":
         photo_name = PHOTO_FILES[0]
         atomic_write_bytes(out / photo_name, photo_path.read_bytes())

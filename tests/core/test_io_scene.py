@@ -155,3 +155,65 @@ def test_cli_bad_input_is_one_line_no_traceback(tmp_path):
     assert r.returncode == 0, r.stderr
     r = _cli("render", str(tmp_path / "ok"), "-o", str(tmp_path / "x.png"), "--set", "windspeed=99")
     assert r.returncode == 2 and "windspeed" in r.stderr and "[1.5, 30]" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("orientation", [2, 3, 4, 5, 6, 7, 8])
+def test_16bit_png_with_exif_orientation_is_rotated_like_8bit(tmp_path, orientation):
+    # the 16-bit path reads pixels with OpenCV (which ignores EXIF): it must rotate them as PIL does
+    from PIL import ImageOps
+
+    g8 = _photo(40, 60)[..., 0]
+    im16 = Image.fromarray((g8.astype(np.uint16) * 257).astype(np.uint16))
+    assert im16.mode.startswith("I;16")
+    exif = Image.Exif()
+    exif[0x0112] = orientation
+    im16.save(tmp_path / "g16.png", exif=exif.tobytes())
+    assert Image.open(tmp_path / "g16.png").getexif().get(0x0112) == orientation
+    Image.fromarray(g8).save(tmp_path / "g8.png", exif=exif.tobytes())
+    want = np.asarray(ImageOps.exif_transpose(Image.open(tmp_path / "g8.png")))
+    got = load_photo(tmp_path / "g16.png")
+    assert got.shape[:2] == want.shape[:2]
+    assert np.array_equal(got[..., 0], want)
+
+
+def test_label_mask_0_1_is_water_255(tmp_path):
+    m = np.zeros((40, 60), np.uint8)
+    m[20:] = 1
+    Image.fromarray(m).save(tmp_path / "m01.png")
+    out = load_mask(tmp_path / "m01.png", shape=(40, 60))
+    assert out[25, 5] == 255 and out[5, 5] == 0
+
+
+def test_image_header_of_a_large_photo_warns_nothing(tmp_path):
+    import struct
+    import warnings
+    import zlib
+
+    from stillwave.io import image_header
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data) & 0xFFFFFFFF)
+
+    # a PNG header claiming 12000 x 9000 (over PIL's default bomb limit, under ours)
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 12000, 9000, 8, 2, 0, 0, 0)) + \
+        chunk(b"IEND", b"")
+    (tmp_path / "big.png").write_bytes(png)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert image_header(tmp_path / "big.png") == ("PNG", 1, "RGB")
+
+
+def test_scene_force_removes_the_replaced_scenes_outputs(tmp_path):
+    from stillwave.scene import FIT_STATE_FILE, LOOKS_DIR, MASK_FILE, VIDEO_FILE, VIEWER_FILE
+
+    Image.fromarray(_photo()).save(tmp_path / "a.png")
+    Image.fromarray(_photo()[::-1].copy()).save(tmp_path / "b.png")
+    d = tmp_path / "s"
+    create_scene(tmp_path / "a.png", d)
+    for name in (MASK_FILE, FIT_STATE_FILE, VIDEO_FILE, VIEWER_FILE):
+        (d / name).write_bytes(b"old")
+    (d / LOOKS_DIR / "look_1").mkdir(parents=True)
+    (d / "notes.txt").write_text("mine")  # not ours: kept
+    create_scene(tmp_path / "b.png", d, force=True)
+    left = sorted(p.name for p in d.iterdir())
+    assert left == ["notes.txt", "photo.png", "scene.json"], left
