@@ -44,8 +44,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _sigterm(signum, frame):  # pragma: no cover - exercised through a subprocess in the tests
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    import signal
+    import threading
+
+    # SIGTERM (a `kill`, a closed terminal's session manager, a batch system's time limit) unwinds
+    # like Ctrl-C: every atomic write removes its temporary file and no half-written output remains
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGTERM"):
+        signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        parser = build_parser()  # imports the stages (torch, numba): seconds
+    except KeyboardInterrupt:
+        print("stillwave: interrupted", file=sys.stderr)
+        return 130
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
