@@ -52,3 +52,29 @@ def test_facades_expose_their_names():
     for name in ("animate", "Scene", "create_scene", "StillwaveError", "AnimateSettings", "SegmentSettings",
                  "ReflectSettings", "FitSettings", "VideoSettings", "StillSettings", "ViewerSettings"):
         assert name in stillwave.__all__
+
+
+def test_api_doc_settings_table_lists_every_field():
+    """The settings table names every field of every stage's settings class, and no field that
+    does not exist (a field added to a dataclass must be documented where users look)."""
+    import dataclasses
+
+    import stillwave
+
+    text = DOC.read_text(encoding="utf-8")
+    rows = re.findall(r"^\| (`[A-Za-z]+Settings`(?:, `[A-Za-z]+Settings`)*) \| `?[a-z]+`? \| (.*) \|$", text, re.M)
+    assert rows, "docs/API.md has no settings table"
+    seen = set()
+    for classes, fields_text in rows:
+        documented = set(re.findall(r"`([a-z_0-9]+)`", fields_text))
+        union = set()
+        for cls_name in re.findall(r"`([A-Za-z]+Settings)`", classes):
+            cls = getattr(stillwave, cls_name)
+            fields = {f.name for f in dataclasses.fields(cls)}
+            seen.add(cls_name)
+            union |= fields
+            assert fields <= documented, (cls_name, "undocumented", sorted(fields - documented))
+        assert documented <= union, (classes, "no such field", sorted(documented - union))
+    for name in ("SegmentSettings", "ReflectSettings", "FitSettings", "VideoSettings", "StillSettings",
+                 "ViewerSettings", "AnimateSettings", "TimelapseSettings"):
+        assert name in seen, f"{name} is missing from docs/API.md's settings table"
