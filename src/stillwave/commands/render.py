@@ -7,7 +7,6 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..params import PARAM_SPECS
-from ..render.video import STILL_FORMATS, VIDEO_FORMATS, parse_size
 from ..scene import Scene
 from .common import add_param_options, chosen_params
 
@@ -51,6 +50,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from ..render import StillSettings, VideoSettings, render_still, render_video
+    from ..render.video import STILL_FORMATS, VIDEO_FORMATS, parse_size
 
     out = Path(args.out)
     ext = out.suffix.lower()
