@@ -14,13 +14,13 @@ other than an interruption) removes the folder when it created it.
 from __future__ import annotations
 
 import importlib.resources
-import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .errors import InputError, Interrupted, StillwaveError
+from ._guard import run_guard
+from .errors import InputError
 from .masks import check_water
 from .scene import FIT_STATE_FILE, SCENE_FILE, STAGE_FILES, SUMMARY_FILES, VIDEO_FILE, VIEWER_FILE, Scene, create_scene
 
@@ -146,13 +146,12 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         parse_size(f"{s.size[0]}x{s.size[1]}")  # the same bounds as --size
     stages = [st for st in STAGES if st != "view" or s.viewer]
     times: dict[str, float] = {}
-    created_here = not out.exists()
 
     def banner(name: str, what: str) -> None:
         say(f"[{stages.index(name) + 1}/{len(stages)}] {name}: {what}")
 
     t_all = time.perf_counter()
-    try:
+    with run_guard(out, interrupted=f"interrupted; finished stages are kept in {out}; rerun with --resume to continue"):
         # 1. the scene folder
         banner("scene", str(photo))
         t = time.perf_counter()
@@ -241,14 +240,6 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
             t = time.perf_counter()
             build_viewer(scene, scene.file(VIEWER_FILE))
             times["view"] = time.perf_counter() - t
-    except KeyboardInterrupt:
-        raise Interrupted(f"interrupted; finished stages are kept in {out}; rerun with --resume to continue") from None
-    except Interrupted:
-        raise
-    except StillwaveError:
-        if created_here and out.is_dir():
-            shutil.rmtree(out, ignore_errors=True)  # a refused run leaves nothing behind
-        raise
 
     scene = Scene.open(out)
     files = tuple(f for f in (SCENE_FILE, scene.path("photo").name, *SUMMARY_FILES) if scene.file(f).is_file())

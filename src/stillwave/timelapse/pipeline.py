@@ -32,7 +32,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..errors import InputError, Interrupted, StillwaveError
+from .._guard import run_guard
+from ..errors import InputError
 from ..params import PARAM_SPECS, Params
 
 __all__ = ["TimelapseSettings", "TimelapseOutput", "Look", "timelapse", "median_geometry", "GEOMETRY_NAMES",
@@ -213,10 +214,9 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
         from ..render.video import parse_size
 
         parse_size(f"{s.size[0]}x{s.size[1]}")
-    created_here = not out.exists()
     times: dict[str, float] = {}
     t_all = time.perf_counter()
-    try:
+    with run_guard(out, interrupted=f"interrupted; finished looks are kept in {out}; rerun with --resume to continue"):
         scene = _base_scene(photo, out, s, say, times)
         fitted = _fit_looks(scene, looks, refs, s, say, times)
         scene = Scene.open(out)  # with the looks' photos and textures
@@ -250,14 +250,6 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
             say(f"[view] {scene.file(VIEWER_FILE)}")
             build_viewer(scene, scene.file(VIEWER_FILE))
             times["view"] = time.perf_counter() - t
-    except KeyboardInterrupt:
-        raise Interrupted(f"interrupted; finished looks are kept in {out}; rerun with --resume to continue") from None
-    except Interrupted:
-        raise
-    except StillwaveError:
-        if created_here and out.is_dir():
-            shutil.rmtree(out, ignore_errors=True)
-        raise
     scene = Scene.open(out)
     names = [SCENE_FILE, scene.path("photo").name] + sorted(
         v for k, v in scene.meta.get("files", {}).items() if k != "photo" and scene.file(v).is_file())

@@ -1,0 +1,50 @@
+"""The run guard of the multi-stage commands (`stillwave.animate`, `stillwave.timelapse`).
+
+    with run_guard(out, interrupted="interrupted; finished stages are kept in ...") as guard:
+        ...  # the stages, which create ``out`` and write into it
+
+- Ctrl-C (KeyboardInterrupt) becomes :class:`Interrupted` with the given message: what the
+  stages finished stays in ``out``, to be resumed;
+- an :class:`Interrupted` raised inside passes through unchanged, and keeps ``out`` too;
+- any other :class:`StillwaveError` (a refusal: bad input, no water, ...) removes ``out`` when
+  this run created it (it did not exist when the guard was entered), so a refused run leaves
+  nothing behind; a folder that existed before (``--force`` / ``--resume``) is never removed.
+
+Other exceptions (bugs) pass through and leave the folder as it is, for inspection.
+"""
+
+from __future__ import annotations
+
+import shutil
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from .errors import Interrupted, StillwaveError
+
+__all__ = ["RunGuard", "run_guard"]
+
+
+class RunGuard:
+    """What the guard knows: the folder and whether this run created it."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = Path(out)
+        self.created_here = not self.out.exists()
+
+
+@contextmanager
+def run_guard(out: str | Path, *, interrupted: str) -> Iterator[RunGuard]:
+    """Guard a run writing into ``out`` (see the module's docstring); ``interrupted`` is the
+    message of the :class:`Interrupted` that a Ctrl-C becomes."""
+    guard = RunGuard(Path(out))
+    try:
+        yield guard
+    except KeyboardInterrupt:
+        raise Interrupted(interrupted) from None
+    except Interrupted:
+        raise
+    except StillwaveError:
+        if guard.created_here and guard.out.is_dir():
+            shutil.rmtree(guard.out, ignore_errors=True)  # a refused run leaves nothing behind
+        raise
