@@ -89,12 +89,13 @@ class RenderOutput:
 
 
 def scene_images(scene: Scene, *, max_size: tuple[int, int] | None = None,
-                 notify: Callable[[str], None] | None = None) -> SceneImages:
+                 notify: Callable[[str], None] | None = None, index: int = 0) -> SceneImages:
     """The scene's photo, mask and reflection texture (a mirrored stand-in when none exists yet,
-    said through ``notify``), shrunk (area filter) to fit ``max_size`` first."""
+    said through ``notify``), shrunk (area filter) to fit ``max_size`` first. ``index``: a
+    time-lapse look's own photo and texture (Scene.look_photo; the scene's where it has none)."""
     import cv2
 
-    photo = scene.photo()
+    photo = scene.look_photo(index)
     w, h = photo.shape[1], photo.shape[0]
     scale = 1.0
     if max_size is not None:
@@ -106,8 +107,8 @@ def scene_images(scene: Scene, *, max_size: tuple[int, int] | None = None,
 
     photo = shrink(photo)
     mask = shrink(scene.mask())
-    if scene.has("reflection"):
-        refl = shrink(scene.reflection())
+    if scene.has("reflection") or scene.has_look("reflection", index):
+        refl = shrink(scene.look_reflection(index))
     else:
         from .textures import mirror_texture
 
@@ -144,7 +145,8 @@ def _prepare(scene, out, settings, allowed, params, notify):
     rs = settings.render_settings()
     window = fit_window(scene.size, size)
     need = (int(size[0] / (window[2] - window[0]) + 1), int(size[1] / (window[3] - window[1]) + 1))
-    images = scene_images(scene, max_size=need, notify=notify)
+    n_sets = len(scene.params())  # set i is shown with look i's photo and texture (a time-lapse's)
+    images = scene_images(scene, max_size=need, notify=notify, index=settings.index % n_sets if n_sets else 0)
     balls = tuple(scene.balls() if settings.balls is None else settings.balls)
     if balls:
         check_balls_on_water(balls, images.mask, Camera.from_params(params, images.aspect))
