@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import MIN_RUNS, REPO, SHARED, emit, machine, spread  # noqa: E402
+from _common import MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread  # noqa: E402
 
 
 def make_photo(path: Path) -> str:
@@ -49,13 +49,14 @@ def main() -> None:
     ap.add_argument("--keep", action="store_true", help="keep the output folder (the last run's)")
     ap.add_argument("--runs", type=int, default=MIN_RUNS, help=f"runs (at least {MIN_RUNS})")
     args = ap.parse_args()
-    runs = []
-    source = out = None
-    for i in range(max(args.runs, MIN_RUNS)):
+    n_runs = max(args.runs, MIN_RUNS)
+    last = {}
+
+    def one_run() -> dict:
         work = Path(tempfile.mkdtemp(prefix="stillwave-bench-"))
         photo = work / "photo_4032x3024.jpg"
-        source = make_photo(photo)
-        out = work / "out"
+        last["source"] = make_photo(photo)
+        out = last["out"] = work / "out"
         load0 = os.getloadavg()[0]
         t = time.perf_counter()
         r = subprocess.run(
@@ -68,11 +69,15 @@ def main() -> None:
             print(r.stderr[-3000:], file=sys.stderr)
             raise SystemExit(f"animate failed with exit code {r.returncode}")
         summary = json.loads(r.stdout.strip().splitlines()[-1])
-        runs.append({"seconds_total": round(total, 2), "stages": summary["stages"], "energy": summary.get("energy"),
-                     "water_fraction": summary.get("water_fraction"), "load_avg_1min": [load0, os.getloadavg()[0]]})
-        print(f"[animate] run {i + 1}: {total:.1f} s", file=sys.stderr, flush=True)
-        if not (args.keep and i == max(args.runs, MIN_RUNS) - 1):
+        last["i"] = last.get("i", 0) + 1
+        print(f"[animate] run {last['i']}: {total:.1f} s", file=sys.stderr, flush=True)
+        if not (args.keep and last["i"] == n_runs):
             shutil.rmtree(work, ignore_errors=True)
+        return {"seconds_total": round(total, 2), "stages": summary["stages"], "energy": summary.get("energy"),
+                "water_fraction": summary.get("water_fraction"), "load_avg_1min": [load0, os.getloadavg()[0]]}
+
+    runs = repeat(one_run, n_runs)
+    source, out = last["source"], last["out"]
     totals = spread([r["seconds_total"] for r in runs])
     stages = sorted({k for r in runs for k in r["stages"]})
     res = {
