@@ -10,7 +10,7 @@ import numpy as np
 from PIL import Image
 
 
-def test_two_looks_end_to_end(tmp_path, make_synthetic_scene):
+def test_two_looks_end_to_end(tmp_path, make_synthetic_scene, monkeypatch):
     from stillwave.params import load_params_file
     from stillwave.scene import Scene
     from stillwave.timelapse import GEOMETRY_NAMES, TimelapseSettings, timelapse
@@ -27,7 +27,12 @@ def test_two_looks_end_to_end(tmp_path, make_synthetic_scene):
     out = tmp_path / "tl"
     s = TimelapseSettings(refs=(rp,), mask=mp, budget_seconds=60, max_evals=3, seed=3, size=(64, 40), fps=4,
                           seconds_per_look=1.0, hold=0.25, reflect_work_size=224)
+    import stillwave.reflect as reflect
+
+    real, calls = reflect.reflect_scene, []
+    monkeypatch.setattr(reflect, "reflect_scene", lambda *a, **k: calls.append(1) or real(*a, **k))
     res = timelapse(pp, out, s)
+    assert len(calls) == 1  # --textures map (the default): the network runs on the photo only
 
     scene = Scene.open(out)
     sets = scene.params()
@@ -38,6 +43,11 @@ def test_two_looks_end_to_end(tmp_path, make_synthetic_scene):
     assert scene.has_look("photo", 1) and scene.has_look("reflection", 1)
     assert scene.look_photo(1).shape == photo.shape
     assert not np.array_equal(scene.look_photo(1), photo)
+    from stillwave.timelapse import linear_map
+
+    cmap = linear_map(scene.photo(), ref, seed=3 + 1)  # look 1's map (seed + index), as the pipeline's
+    assert np.array_equal(scene.look_photo(1), cmap(scene.photo()))
+    assert np.array_equal(scene.look_reflection(1), cmap(scene.reflection()))  # the same map moved the texture
     demo = json.loads((out / "timelapse.json").read_text())
     assert isinstance(demo, list) and len(demo) == 2 and "geometrySize" in demo[0] and len(demo[0]["sh"]) == 27
     assert len(load_params_file(str(out / "timelapse.json"))) == 2  # what `render --params` reads

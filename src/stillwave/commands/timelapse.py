@@ -45,6 +45,10 @@ def register(sub) -> None:
     p.add_argument("--budget-seconds", type=float, default=30.0, help="parameter search time per look (default 30)")
     p.add_argument("--max-evals", type=int, default=None, help="also stop each search after this many evaluations (reproducible runs)")
     p.add_argument("--seed", type=int, default=0, help="seed of the searches, the transfer's samples and the waves (default 0)")
+    p.add_argument("--textures", default="map", choices=("map", "network"),
+                   help="each look's reflection texture: map (default: the photo's texture through the look's colour "
+                        "map, one network run, the same reflections in every look) or network (the network on each "
+                        "look's recoloured photo, as the paper; one run per look)")
     p.add_argument("--mask", metavar="FILE", help="your own water mask (white = water) instead of the network's")
     p.add_argument("--no-video", action="store_true", help="do not render timelapse.mp4")
     p.add_argument("--no-viewer", action="store_true", help="do not write viewer.html")
@@ -62,6 +66,7 @@ def run(args) -> int:
         refs=tuple(args.ref), presets=tuple(args.preset), transfer=args.transfer,
         seconds_per_look=args.seconds_per_look, hold=args.hold, size=parse_size(args.size) if args.size else None,
         fps=args.fps, budget_seconds=args.budget_seconds, max_evals=args.max_evals, seed=args.seed, mask=args.mask,
+        textures=args.textures,
         video=not args.no_video, viewer=not args.no_viewer, resume=args.resume, force=args.force,
     )
     try:

@@ -18,11 +18,14 @@ _EXPORTS = {
     "MAX_LOOKS": ".pipeline",
     "GEOMETRY_NAMES": ".pipeline",
     "median_geometry": ".pipeline",
+    "TEXTURE_MODES": ".pipeline",
     "PRESETS": ".transfer",
     "Preset": ".transfer",
     "TRANSFER_METHODS": ".transfer",
     "recolor_like": ".transfer",
     "recolor_preset": ".transfer",
+    "linear_map": ".transfer",
+    "preset_map": ".transfer",
 }
 __all__ = list(_EXPORTS)
 

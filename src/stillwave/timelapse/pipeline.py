@@ -37,7 +37,7 @@ from ..errors import InputError
 from ..params import PARAM_SPECS, Params
 
 __all__ = ["TimelapseSettings", "TimelapseOutput", "Look", "timelapse", "median_geometry", "GEOMETRY_NAMES",
-           "MAX_LOOKS", "MIN_LOOKS"]
+           "MAX_LOOKS", "MIN_LOOKS", "TEXTURE_MODES"]
 
 #: The parameters that are the same in every look (their median): waves and camera.
 GEOMETRY_NAMES: tuple[str, ...] = tuple(s.name for s in PARAM_SPECS if s.group in ("waves", "camera"))
@@ -46,6 +46,8 @@ GEOMETRY_NAMES: tuple[str, ...] = tuple(s.name for s in PARAM_SPECS if s.group i
 #: viewer's worth already; a longer sequence is several time-lapses.
 MAX_LOOKS = 12
 MIN_LOOKS = 2
+#: How each look gets its reflection texture (TimelapseSettings.textures).
+TEXTURE_MODES = ("map", "network")
 #: Size of the colour re-solve's renders (the fit's search size).
 _SOLVE_SIZE = 256
 _SOLVE_TIMES = (0.0, 1.3, 2.7, 4.1)
@@ -84,6 +86,10 @@ class TimelapseSettings:
     """segmentation's finest level (default: segment's own); smaller is faster"""
     reflect_work_size: int | None = None
     """reflection network's working size (default: reflect's own)"""
+    textures: str = "map"
+    """each look's reflection texture: 'map' (look 0's texture through the look's own colour map:
+    one network run, the same structure in every look) or 'network' (the network run on each
+    look's recoloured photo, as the paper does)"""
     resume: bool = False
     force: bool = False
 
@@ -119,6 +125,8 @@ class TimelapseSettings:
             raise InputError(f"--hold must be at least 0 and less than --seconds-per-look ({self.seconds_per_look:g})")
         if self.max_evals is not None and self.max_evals < 1:
             raise InputError("--max-evals must be at least 1")
+        if self.textures not in TEXTURE_MODES:
+            raise InputError(f"unknown --textures {self.textures!r}; use one of {', '.join(TEXTURE_MODES)}")
         if self.mask and not Path(self.mask).is_file():
             raise InputError(f"mask not found: {self.mask}")
         return looks
@@ -295,15 +303,16 @@ def _base_scene(photo: Path, out: Path, s: TimelapseSettings, say, times):
     return scene
 
 
-def _recolored(scene, look: Look, refs: dict, s: TimelapseSettings, index: int) -> np.ndarray:
-    from .transfer import recolor_like, recolor_preset
+def _colour_map(scene, look: Look, refs: dict, s: TimelapseSettings, index: int):
+    """Look ``index``'s colour map (a function of an image; None for the photo itself), estimated
+    on the scene's photo: it recolours the photo and, with ``textures='map'``, look 0's texture."""
+    from .transfer import linear_map, preset_map
 
-    photo = scene.photo()
     if look.kind == "photo":
-        return photo
+        return None
     if look.kind == "ref":
-        return recolor_like(photo, refs[look.source], method=s.transfer, seed=s.seed + index)
-    return recolor_preset(photo, look.source)
+        return linear_map(scene.photo(), refs[look.source], method=s.transfer, seed=s.seed + index)
+    return preset_map(scene.photo(), look.source)
 
 
 def _look_scene(scene, index: int):
@@ -345,13 +354,17 @@ def _fit_looks(scene, looks: list[Look], refs: dict, s: TimelapseSettings, say, 
             if s.resume and Scene.is_scene(d) and Scene.open(d).fit_done() and scene.has_look("photo", i):
                 work = Scene.open(d)
             else:
-                work = _new_look_scene(scene, i, _recolored(scene, look, refs, s, i), mask)
+                cmap = _colour_map(scene, look, refs, s, i)
+                work = _new_look_scene(scene, i, cmap(scene.photo()), mask)
+                if s.textures == "map":  # look 0's texture moved by the map that moved the photo
+                    work.set_reflection(cmap(scene.reflection()), source=f"look 0's texture, colour map of look {i}")
+                    work = Scene.open(work.root)
         times[f"recolor.{i}"] = time.perf_counter() - t
         t = time.perf_counter()
         if s.resume and work.has("reflection") and work.fit_done():
             say("  kept its texture and fit")
         else:
-            if not (s.resume and work.has("reflection")):
+            if not (s.resume and work.has("reflection")) and (i == 0 or s.textures == "network"):
                 reflect_scene(work, rs)
                 work = Scene.open(work.root)
             times[f"reflect.{i}"] = time.perf_counter() - t

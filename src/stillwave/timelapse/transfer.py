@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import InputError
 
 __all__ = ["Preset", "PRESETS", "TRANSFER_METHODS", "DEFAULT_METHOD", "recolor_like", "recolor_preset",
-           "load_reference"]
+           "linear_map", "preset_map", "load_reference"]
 
 
 @dataclass(frozen=True)
@@ -111,22 +111,37 @@ def _from_lab(lab: np.ndarray) -> np.ndarray:
     return np.clip(rgb * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
 
-def recolor_preset(photo: np.ndarray, preset: Preset | str) -> np.ndarray:
-    """``photo`` (H, W, 3) uint8 moved to the preset's CIELAB targets -> (H, W, 3) uint8."""
+def preset_map(photo: np.ndarray, preset: Preset | str):
+    """The preset's colour map for ``photo``: a function of an (H, W, 3) uint8 image, with the
+    photo's CIELAB statistics fixed, so that the photo's reflection texture can be moved by the
+    very map that moves the photo (:func:`recolor_preset` is ``preset_map(photo, p)(photo)``)."""
     if isinstance(preset, str):
         preset = resolve_preset(preset)[1]
     lab = _to_lab(photo)
-    flat = lab.reshape(-1, 3)
-    mean = flat.mean(0)
-    out = np.empty_like(lab)
-    out[..., 0] = np.clip((lab[..., 0] - mean[0]) * preset.contrast + preset.lightness, 0.0, 100.0)
+    mean = lab.reshape(-1, 3).mean(0)
+    am = float(_greens(lab, preset).mean())
+
+    def apply(img: np.ndarray) -> np.ndarray:
+        lb = lab if img is photo else _to_lab(img)
+        out = np.empty_like(lb)
+        out[..., 0] = np.clip((lb[..., 0] - mean[0]) * preset.contrast + preset.lightness, 0.0, 100.0)
+        out[..., 1] = (_greens(lb, preset) - am) * preset.chroma + preset.a
+        out[..., 2] = (lb[..., 2] - mean[2]) * preset.chroma + preset.b
+        return _from_lab(out)
+
+    return apply
+
+
+def _greens(lab: np.ndarray, preset: Preset) -> np.ndarray:
     a = lab[..., 1]
     if preset.greens:
         a = a + preset.greens * np.maximum(-a, 0.0) * (lab[..., 2] > -5.0)
-    am = float(a.mean())
-    out[..., 1] = (a - am) * preset.chroma + preset.a
-    out[..., 2] = (lab[..., 2] - mean[2]) * preset.chroma + preset.b
-    return _from_lab(out)
+    return a
+
+
+def recolor_preset(photo: np.ndarray, preset: Preset | str) -> np.ndarray:
+    """``photo`` (H, W, 3) uint8 moved to the preset's CIELAB targets -> (H, W, 3) uint8."""
+    return preset_map(photo, preset)(photo)
 
 
 def _pixels(img: np.ndarray, n: int, seed: int) -> np.ndarray:
@@ -137,11 +152,11 @@ def _pixels(img: np.ndarray, n: int, seed: int) -> np.ndarray:
     return flat.astype(np.float64) / 255.0
 
 
-def recolor_like(photo: np.ndarray, reference: np.ndarray, *, method: str = DEFAULT_METHOD, seed: int = 0) -> np.ndarray:
-    """``photo`` (H, W, 3) uint8 recoloured after ``reference``'s colours (any size) -> uint8.
-
-    The map is estimated from seeded pixel samples of both images (POT, ``ot.da``) and applied
-    to every pixel of the photo."""
+def linear_map(photo: np.ndarray, reference: np.ndarray, *, method: str = DEFAULT_METHOD, seed: int = 0):
+    """The colour map that moves ``photo``'s colours to ``reference``'s (any size), as a function
+    of an (H, W, 3) uint8 image: estimated once from seeded pixel samples of both images (POT,
+    ``ot.da``), then applied to any image -- the photo (:func:`recolor_like`) or its reflection
+    texture, which the same map then moves exactly as it moves the photo."""
     if method not in TRANSFER_METHODS:
         raise InputError(f"unknown colour transfer {method!r}; use one of {', '.join(TRANSFER_METHODS)}")
     import ot
@@ -150,6 +165,19 @@ def recolor_like(photo: np.ndarray, reference: np.ndarray, *, method: str = DEFA
     xt = _pixels(reference, _SAMPLE, seed + 1)
     m = ot.da.LinearTransport(reg=1e-6)
     m.fit(Xs=xs, Xt=xt)
-    flat = photo.reshape(-1, 3).astype(np.float64) / 255.0
-    out = flat @ np.asarray(m.A_) + np.asarray(m.B_).reshape(1, 3)
-    return np.clip(out.reshape(photo.shape) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    A, B = np.asarray(m.A_), np.asarray(m.B_).reshape(1, 3)
+
+    def apply(img: np.ndarray) -> np.ndarray:
+        flat = img.reshape(-1, 3).astype(np.float64) / 255.0
+        out = flat @ A + B
+        return np.clip(out.reshape(img.shape) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+
+    return apply
+
+
+def recolor_like(photo: np.ndarray, reference: np.ndarray, *, method: str = DEFAULT_METHOD, seed: int = 0) -> np.ndarray:
+    """``photo`` (H, W, 3) uint8 recoloured after ``reference``'s colours (any size) -> uint8.
+
+    The map is estimated from seeded pixel samples of both images (POT, ``ot.da``) and applied
+    to every pixel of the photo."""
+    return linear_map(photo, reference, method=method, seed=seed)(photo)
