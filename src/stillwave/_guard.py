@@ -9,6 +9,9 @@
 - any other :class:`StillwaveError` (a refusal: bad input, no water, ...) removes ``out`` when
   this run created it (it did not exist when the guard was entered), so a refused run leaves
   nothing behind; a folder that existed before (``--force`` / ``--resume``) is never removed.
+  Once the run has called ``guard.keep()`` (its first costly stage is finished), a refusal keeps
+  the folder too, and the error carries a note (printed by the CLI) to fix the cause and rerun
+  with ``--resume``: a late refusal does not throw away minutes of work.
 
 Other exceptions (bugs) pass through and leave the folder as it is, for inspection.
 """
@@ -31,6 +34,11 @@ class RunGuard:
     def __init__(self, out: Path) -> None:
         self.out = Path(out)
         self.created_here = not self.out.exists()
+        self.kept = False
+
+    def keep(self) -> None:
+        """From now on a refusal keeps the folder (what is finished in it can be resumed)."""
+        self.kept = True
 
 
 @contextmanager
@@ -44,7 +52,10 @@ def run_guard(out: str | Path, *, interrupted: str) -> Iterator[RunGuard]:
         raise Interrupted(interrupted) from None
     except Interrupted:
         raise
-    except StillwaveError:
-        if guard.created_here and guard.out.is_dir():
+    except StillwaveError as e:
+        if guard.kept:
+            if guard.out.is_dir():
+                e.add_note(f"the finished stages are kept in {guard.out}: fix that and rerun with --resume")
+        elif guard.created_here and guard.out.is_dir():
             shutil.rmtree(guard.out, ignore_errors=True)  # a refused run leaves nothing behind
         raise

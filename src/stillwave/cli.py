@@ -72,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"stillwave {args.command}: error: {e}", file=sys.stderr)
+        for note in getattr(e, "__notes__", ()):
+            print(f"stillwave {args.command}: {note}", file=sys.stderr)
         return e.exit_code
     except KeyboardInterrupt:
         print(f"stillwave {args.command}: interrupted; files already written are complete", file=sys.stderr)

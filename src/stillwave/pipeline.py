@@ -22,7 +22,8 @@ from typing import Callable
 from ._guard import run_guard
 from .errors import InputError
 from .masks import check_water
-from .scene import FIT_STATE_FILE, SCENE_FILE, STAGE_FILES, SUMMARY_FILES, VIDEO_FILE, VIEWER_FILE, Scene, create_scene
+from .scene import (FIT_BEST_FILE, FIT_STATE_FILE, MASK_FILE, REFLECTION_FILE, SCENE_FILE, SUMMARY_FILES, VIDEO_FILE,
+                    VIEWER_FILE, Scene, create_scene)
 
 __all__ = ["AnimateSettings", "AnimateOutput", "animate", "example_photo", "EXAMPLE", "STAGES"]
 
@@ -99,6 +100,15 @@ def _store_balls(scene: Scene, balls, params) -> None:
     scene.set_balls(balls)
 
 
+def _newer(out: Path, *inputs: Path) -> bool:
+    """Whether ``out`` exists and was written after every one of ``inputs`` that exists (what
+    `--resume` asks of a stage's output before keeping it, as make does)."""
+    if not out.is_file():
+        return False
+    t = out.stat().st_mtime_ns
+    return all(t >= f.stat().st_mtime_ns for f in inputs if f.is_file())
+
+
 def _video_ok(path: Path, n_frames: int, size: tuple[int, int] | None) -> bool:
     """A complete loop: it opens, has the expected number of frames and size."""
     if not path.is_file() or path.stat().st_size == 0:
@@ -124,7 +134,7 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
     stderr) are shown when it is given. Raises InputError / NoWaterError (nothing left behind in a
     folder this call created) or Interrupted (Ctrl-C: the finished stages are kept; rerun with
     ``resume=True``)."""
-    from .params import parse_set_args
+    from .params import Params, parse_set_args
     from .render.video import default_size, loop_times
 
     s = settings
@@ -144,6 +154,7 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         from .render.video import parse_size
 
         parse_size(f"{s.size[0]}x{s.size[1]}")  # the same bounds as --size
+    parse_set_args(list(s.sets), Params())  # a misspelt --set is refused now, not after the fit
     stages = [st for st in STAGES if st != "view" or s.viewer]
     times: dict[str, float] = {}
 
@@ -151,18 +162,22 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         say(f"[{stages.index(name) + 1}/{len(stages)}] {name}: {what}")
 
     t_all = time.perf_counter()
-    with run_guard(out, interrupted=f"interrupted; finished stages are kept in {out}; rerun with --resume to continue"):
+    with run_guard(out, interrupted=f"interrupted; finished stages are kept in {out}; rerun with --resume to continue") \
+            as guard:
         # 1. the scene folder
         banner("scene", str(photo))
         t = time.perf_counter()
+        # `--resume` keeps a stage's output only when it is newer than what it was made from (as
+        # make does): after `stillwave segment DIR --water X,Y`, the texture, fit and video are redone
+        redo = False
         if s.resume and Scene.is_scene(out):
             scene = Scene.open(out)
+            if not scene.holds_photo(photo):
+                raise InputError(f"--resume: {out} holds the scene of another photo ({scene.meta['photo'].get('source')}); "
+                                 "give that photo, or --force to start over with this one")
             say("  kept the existing scene")
         else:
-            if s.force and out.is_dir():
-                for name in STAGE_FILES:
-                    (out / name).unlink(missing_ok=True)
-            scene = create_scene(photo, out, force=True)
+            scene = create_scene(photo, out, force=True)  # --force: the old scene's outputs go with it
         times["scene"] = time.perf_counter() - t
         size = tuple(s.size) if s.size else default_size(scene.size)
         n_frames = len(loop_times(s.seconds, s.fps))
@@ -176,6 +191,7 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
             from .segment import segment_scene
 
             segment_scene(scene, mask=s.mask, progress=say)
+            redo = True
         times["segment"] = time.perf_counter() - t
         scene = Scene.open(out)
         check_water(scene.mask(), what="your mask" if s.mask else "the photo", hint="" if s.mask else None)
@@ -183,15 +199,18 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
             from .render.balls import check_balls_on_water
 
             check_balls_on_water(s.balls, scene.mask())
+        guard.keep()  # from here on a late refusal keeps the finished stages for --resume
 
         # 3. reflection texture
         banner("reflect", "predicting the reflection texture")
         t = time.perf_counter()
-        if s.resume and scene.has("reflection"):
+        if s.resume and not redo and scene.has("reflection") and _newer(scene.file(REFLECTION_FILE),
+                                                                          scene.file(MASK_FILE)):
             say("  kept reflection.png")
         else:
             from .reflect import reflect_scene
 
+            redo = True
             r = reflect_scene(scene)
             say(f"  wrote {r.reflection} ({r.size[0]}x{r.size[1]}, {r.seconds:.1f} s)")
         times["reflect"] = time.perf_counter() - t
@@ -200,14 +219,18 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         # 4. parameters
         banner("fit", f"estimating the parameters ({s.budget_seconds:g} s)")
         t = time.perf_counter()
-        if s.resume and scene.fit_done():
+        if s.resume and not redo and scene.fit_done() and _newer(scene.file(FIT_BEST_FILE), scene.file(MASK_FILE),
+                                                                  scene.file(REFLECTION_FILE)):
             say("  kept the fitted parameters")
         else:
             from .fit import FitInterrupted, FitSettings, fit_scene
 
+            stale = s.resume and redo
+            redo = True
+
             try:
                 fit_scene(scene, FitSettings(budget_seconds=s.budget_seconds, seed=s.seed, max_evals=s.max_evals or None,
-                                             resume=s.resume and scene.file(FIT_STATE_FILE).is_file()))
+                                             resume=s.resume and not stale and scene.file(FIT_STATE_FILE).is_file()))
             except FitInterrupted:
                 raise KeyboardInterrupt from None
         times["fit"] = time.perf_counter() - t
@@ -220,7 +243,8 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         video = scene.file(VIDEO_FILE)
         banner("render", f"{size[0]}x{size[1]}, {n_frames} frames -> {video}")
         t = time.perf_counter()
-        if s.resume and not s.sets and not s.balls and _video_ok(video, n_frames, size):
+        if (s.resume and not redo and not s.sets and not s.balls and _newer(video, scene.file(FIT_BEST_FILE))
+                and _video_ok(video, n_frames, size)):
             say("  kept loop.mp4")
         else:
             if not scene.params():

@@ -129,6 +129,12 @@ class Scene:
         self.meta.setdefault("provenance", {})[stage] = {"version": __version__, "time": _now(), **info}
 
     # --- images ---------------------------------------------------------------------------
+    def holds_photo(self, path: str | Path) -> bool:
+        """Whether the photo file at ``path`` has this scene's pixels (what ``--resume`` checks)."""
+        other = load_photo(path)
+        mine = self.photo()
+        return other.shape == mine.shape and bool(np.array_equal(other, mine))
+
     def photo(self) -> np.ndarray:
         """(H, W, 3) uint8 sRGB, upright."""
         p = self.path("photo")
@@ -323,6 +329,9 @@ def _clear_outputs(root: Path) -> None:
     for name in OUTPUT_FILES:
         f = root / name
         if f.is_file() or f.is_symlink():
+            f.unlink()
+    for pattern in ("photo_[0-9]*.png", "reflection_[0-9]*.png"):  # a time-lapse's looks
+        for f in root.glob(pattern):
             f.unlink()
     looks = root / LOOKS_DIR
     if looks.is_dir() and not looks.is_symlink():

@@ -69,3 +69,14 @@ def test_a_clean_run_keeps_everything(tmp_path):
     with run_guard(out, interrupted="stopped"):
         _write(out)
     assert (out / "scene.json").is_file()
+
+
+def test_after_keep_a_refusal_keeps_the_folder_and_says_resume(tmp_path):
+    out = tmp_path / "new"
+    with pytest.raises(InputError, match="late") as ei:
+        with run_guard(out, interrupted="stopped") as g:
+            _write(out)
+            g.keep()
+            raise InputError("late refusal")
+    assert (out / "scene.json").is_file()
+    assert any("--resume" in n for n in getattr(ei.value, "__notes__", ()))

@@ -24,7 +24,6 @@ With ``resume`` every look whose fit is complete is kept; ``force`` starts over.
 
 from __future__ import annotations
 
-import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -224,8 +223,10 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
         parse_size(f"{s.size[0]}x{s.size[1]}")
     times: dict[str, float] = {}
     t_all = time.perf_counter()
-    with run_guard(out, interrupted=f"interrupted; finished looks are kept in {out}; rerun with --resume to continue"):
+    with run_guard(out, interrupted=f"interrupted; finished looks are kept in {out}; rerun with --resume to continue") \
+            as guard:
         scene = _base_scene(photo, out, s, say, times)
+        guard.keep()  # the mask is made and checked: a later refusal keeps the folder for --resume
         fitted = _fit_looks(scene, looks, refs, s, say, times)
         scene = Scene.open(out)  # with the looks' photos and textures
         t = time.perf_counter()
@@ -271,24 +272,19 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
 def _base_scene(photo: Path, out: Path, s: TimelapseSettings, say, times):
     """The scene folder with the photo and its water mask (look 0's texture comes with its fit)."""
     from ..masks import check_water
-    from ..scene import LOOKS_DIR, STAGE_FILES, TIMELAPSE_PARAMS_FILE, TIMELAPSE_VIDEO_FILE, Scene, create_scene
+    from ..scene import Scene, create_scene
     from ..segment import SegmentSettings, segment_scene
 
     t = time.perf_counter()
     say(f"[scene] {photo}")
     if s.resume and Scene.is_scene(out):
         scene = Scene.open(out)
+        if not scene.holds_photo(photo):
+            raise InputError(f"--resume: {out} holds the scene of another photo ({scene.meta['photo'].get('source')}); "
+                             "give that photo, or --force to start over with this one")
         say("  kept the existing scene")
     else:
-        if s.force and out.is_dir():
-            for name in STAGE_FILES + (TIMELAPSE_VIDEO_FILE, TIMELAPSE_PARAMS_FILE):
-                (out / name).unlink(missing_ok=True)
-            for f in out.glob("photo_*.png"):
-                f.unlink()
-            for f in out.glob("reflection_*.png"):
-                f.unlink()
-            shutil.rmtree(out / LOOKS_DIR, ignore_errors=True)
-        scene = create_scene(photo, out, force=True)
+        scene = create_scene(photo, out, force=True)  # --force: the old scene's outputs and looks go with it
     times["scene"] = time.perf_counter() - t
     t = time.perf_counter()
     say("[segment] finding the water (once: every look shares the mask)" if not s.mask else f"[segment] your mask {s.mask}")
@@ -351,7 +347,9 @@ def _fit_looks(scene, looks: list[Look], refs: dict, s: TimelapseSettings, say, 
             work = scene
         else:
             d = scene.look_dir(i)
-            if s.resume and Scene.is_scene(d) and Scene.open(d).fit_done() and scene.has_look("photo", i):
+            made_from = scene.meta.get("provenance", {}).get(f"look.{i}", {}).get("source")
+            if (s.resume and Scene.is_scene(d) and Scene.open(d).fit_done() and scene.has_look("photo", i)
+                    and made_from == f"{look.kind}:{look.source}"):  # not a look of another --ref / --preset
                 work = Scene.open(d)
             else:
                 cmap = _colour_map(scene, look, refs, s, i)
