@@ -123,3 +123,7 @@ def test_median_geometry():
     med = median_geometry(sets)
     assert med["windspeed"] == 4 and med["fov"] == 50
     assert set(med) == set(GEOMETRY_NAMES) and "oc_r" not in med
+    # the wind direction is axial (0 and 180 degrees are the same sea): 2, 178 and 90 -> 2 or 178, not 90
+    dirs = median_geometry([Params(winddir=a) for a in (2.0, 178.0, 90.0)])["winddir"]
+    assert dirs in (2.0, 178.0)
+    assert median_geometry([Params(winddir=a) for a in (10.0, 20.0, 30.0)])["winddir"] == 20.0

@@ -170,10 +170,20 @@ class TimelapseOutput:
 
 
 def median_geometry(sets: Sequence[Params]) -> dict[str, float]:
-    """The median over ``sets`` of each wave and camera parameter (:data:`GEOMETRY_NAMES`)."""
+    """The median over ``sets`` of each wave and camera parameter (:data:`GEOMETRY_NAMES`).
+
+    The wind direction is axial: the spectrum depends on cos 2(phi - winddir), so 0 and 180
+    degrees are the same sea, and the plain median of 2, 90 and 178 (90) would be the one
+    direction none of the looks has. Its median is the looks' direction with the least summed
+    distance modulo 180 degrees (the sample's axial median)."""
     if not sets:
         raise ValueError("no parameter sets")
-    return {n: float(np.median([getattr(p, n) for p in sets])) for n in GEOMETRY_NAMES}
+    med = {n: float(np.median([getattr(p, n) for p in sets])) for n in GEOMETRY_NAMES}
+    if "winddir" in med:
+        dirs = np.array([p.winddir for p in sets], float)
+        d = (dirs[:, None] - dirs[None, :] + 90.0) % 180.0 - 90.0  # axial differences in [-90, 90)
+        med["winddir"] = float(dirs[int(np.argmin(np.abs(d).sum(1)))])
+    return med
 
 
 def resolve_colors(photo: np.ndarray, mask: np.ndarray, reflection: np.ndarray, params: Params) -> Params:
