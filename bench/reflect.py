@@ -125,14 +125,16 @@ AUTHORS = REPO.parent / "shared" / "authors-demo"
 JUDGE = REPO.parent / "shared" / "tools" / "realism_judge.py"
 
 
-def authors(weights: str | None) -> dict:
+def authors(weights: str | None, look: Path | None = None) -> dict:
     """Issue 14: on the paper authors' own scenes (../shared/authors-demo: their photo, mask and
     texture), our texture from their photo and mask against their texture with
     ../shared/tools/realism_judge.py's texture mode: l1_gain (best per-channel gain), the same
     for the photo itself (l1_gain_photo, the baseline to beat), and the fraction of water
     pixels with a channel at 254 or more (clipped; also the authors' texture's own). The files
     are read where they are, never copied; the target is l1_gain <= 0.8 l1_gain_photo and
-    clipped <= the authors' + 1 percentage point on every scene."""
+    clipped <= the authors' + 1 percentage point on every scene. With ``look`` (a folder, e.g.
+    under the git-ignored bench/results/) each scene's photo | authors' texture | ours is written
+    there side by side (``authors_<scene>.jpg``, 480 px per panel), to be looked at, never committed."""
     if not AUTHORS.is_dir():
         return {"authors_skipped": f"{AUTHORS} is absent (the authors' demo scenes are not shipped with stillwave)"}
     if not JUDGE.is_file():
@@ -171,6 +173,13 @@ def authors(weights: str | None) -> dict:
             sc["target_met"] = bool(sc["l1_gain"] <= 0.8 * sc["l1_gain_photo"] and sc["clipped"] <= sc["clipped_authors"] + 0.01)
             sc["seconds"] = round(dt, 1)
             per[d.name] = sc
+            if look is not None:
+                look.mkdir(parents=True, exist_ok=True)
+                panels = [ImageOps.exif_transpose(Image.open(d / "org1.jpg")).convert("RGB"), Image.open(d / "tex1.jpg").convert("RGB"), Image.fromarray(tex)]
+                pw = 480
+                ph = max(1, round(pw * panels[1].height / panels[1].width))
+                row = np.concatenate([np.asarray(im.resize((pw, ph), Image.BILINEAR)) for im in panels], 1)
+                Image.fromarray(row).save(look / f"authors_{d.name}.jpg", quality=90)
     if not per:
         return {"authors_skipped": f"no scene with org1.jpg, msk.png and tex1.jpg in {AUTHORS}"}
     mean = lambda k: round(float(np.mean([v[k] for v in per.values()])), 4)  # noqa: E731
@@ -267,6 +276,10 @@ def main() -> int:
     ap.add_argument("--skip-quality", action="store_true")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-authors", action="store_true", help="skip the scenes of ../shared/authors-demo")
+    ap.add_argument(
+        "--look", type=Path, default=None,
+        help="write photo | authors' texture | ours per authors' scene into this folder (e.g. bench/results/look; never commit it)",
+    )
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -290,7 +303,7 @@ def main() -> int:
         res.update(quality(args))
         res["network_beats_baselines"] = bool(res["l1_heldout"] < min(res["l1_identity"], res["l1_blur"]))
     if not args.skip_authors:
-        res.update(authors(args.weights))
+        res.update(authors(args.weights, args.look))
     if not args.skip_speed:
         res.update(speed(4032, 3024, args.repeat, args.weights))
         if args.eightk:
