@@ -63,6 +63,11 @@ class InferSettings:
     """Telea neighbourhood radius in working-resolution pixels"""
     inpaint_size: int = 1024
     """longest side above which large non-water regions are inpainted coarse-to-fine (speed)"""
+    balance: float = 0.0
+    """plain network (``norm_ref`` 0) only: > 0 scales the input per channel so that its water's
+    mean colour is this grey level, and multiplies the prediction back by the same per-channel
+    factors (a per-channel gain of the input cannot be told apart from the water colour, so the
+    network is shown a balanced water and the photo's colours come back); 0 = the photo as is"""
 
 
 def patch_origins(length: int, patch: int = PATCH, overlap: float = OVERLAP) -> list[int]:
@@ -260,12 +265,13 @@ def predict_reflection(
     water = m_small >= WATER_THRESHOLD
     if not water.any():  # a sliver of water vanished in the downscale: keep its strongest pixel
         water = m_small == m_small.max()
-    if norm_ref > 0:  # colour-normalised network: divide by the water's mean colour, predict, undo
+    level = norm_ref if norm_ref > 0 else (s.balance if unet else 0.0)
+    if level > 0:  # colour-normalised input: divide by the water's mean colour, predict, undo
         mu = water_mean(x, water.astype(np.float32))
-        x *= norm_ref / mu
+        x *= level / mu
     tex, wsum = stitch_patches(x, water, predict, overlap=s.overlap, sigma=s.sigma, batch=s.batch)
-    if norm_ref > 0:
-        tex = tex * (mu / norm_ref)
+    if level > 0:
+        tex = tex * (mu / level)
     if unet:
         tex = headroom(tex, water & (wsum > 0))
     tex8 = np.clip(np.round(tex * 255.0), 0, 255).astype(np.uint8)
