@@ -125,7 +125,7 @@ AUTHORS = REPO.parent / "shared" / "authors-demo"
 JUDGE = REPO.parent / "shared" / "tools" / "realism_judge.py"
 
 
-def authors(weights: str | None, look: Path | None = None) -> dict:
+def authors(weights: str | None, look: Path | None = None, balance: float | None = None) -> dict:
     """Issue 14: on the paper authors' own scenes (../shared/authors-demo: their photo, mask and
     texture), our texture from their photo and mask against their texture with
     ../shared/tools/realism_judge.py's texture mode: l1_gain (best per-channel gain), the same
@@ -145,8 +145,9 @@ def authors(weights: str | None, look: Path | None = None) -> dict:
 
     from stillwave.io import load_photo
     from stillwave.reflect.build import load_net
-    from stillwave.reflect.infer import predict_reflection
+    from stillwave.reflect.infer import InferSettings, predict_reflection
 
+    settings = InferSettings() if balance is None else InferSettings(balance=balance)
     spec = importlib.util.spec_from_file_location("realism_judge", JUDGE)
     judge = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(judge)
@@ -161,7 +162,7 @@ def authors(weights: str | None, look: Path | None = None) -> dict:
             if mask.shape != photo.shape[:2]:
                 mask = cv2.resize(mask, (photo.shape[1], photo.shape[0]), interpolation=cv2.INTER_LINEAR)
             t0 = time.perf_counter()
-            tex = predict_reflection(photo, np.ascontiguousarray(mask), net)
+            tex = predict_reflection(photo, np.ascontiguousarray(mask), net, settings)
             dt = time.perf_counter() - t0
             out = Path(tmp) / f"{d.name}.png"
             Image.fromarray(tex).save(out)
@@ -277,6 +278,10 @@ def main() -> int:
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-authors", action="store_true", help="skip the scenes of ../shared/authors-demo")
     ap.add_argument(
+        "--balance", type=float, default=None,
+        help="InferSettings.balance for the authors' scenes (default: InferSettings' own; 0 = off)",
+    )
+    ap.add_argument(
         "--look", type=Path, default=None,
         help="write photo | authors' texture | ours per authors' scene into this folder (e.g. bench/results/look; never commit it)",
     )
@@ -297,13 +302,14 @@ def main() -> int:
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__, "load_avg_1min": round(os.getloadavg()[0], 2)},
         "weights_sha256": sha256_file(wpath)[:16],
+        "balance": args.balance,
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip(),
     }
     if not args.skip_quality:
         res.update(quality(args))
         res["network_beats_baselines"] = bool(res["l1_heldout"] < min(res["l1_identity"], res["l1_blur"]))
     if not args.skip_authors:
-        res.update(authors(args.weights, args.look))
+        res.update(authors(args.weights, args.look, args.balance))
     if not args.skip_speed:
         res.update(speed(4032, 3024, args.repeat, args.weights))
         if args.eightk:

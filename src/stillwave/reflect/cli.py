@@ -29,6 +29,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--weights", type=Path, default=None, help="other network weights (safetensors with a JSON beside it)")
     p.add_argument("--no-check", action="store_true", help="accept weights without a sha256 JSON")
+    p.add_argument(
+        "--balance",
+        type=float,
+        default=InferSettings.balance,
+        help="plain weights only: scale the water's mean colour to this grey level before the network and "
+        f"give the photo's colours back after it (default {InferSettings.balance}; 0 = off)",
+    )
     p.add_argument("--threads", type=int, default=0, help="torch threads (0 = torch's default)")
     p.set_defaults(func=run)
 
@@ -37,7 +44,8 @@ def run(args: argparse.Namespace) -> int:
     from .stage import ReflectSettings, reflect_scene
 
     out = reflect_scene(args.scene, ReflectSettings(work_size=args.work_size, weights=args.weights,
-                                                    check_sha256=not args.no_check, threads=args.threads))
+                                                    check_sha256=not args.no_check, threads=args.threads,
+                                                    balance=args.balance))
     w, h = out.size
     print(f"wrote {out.reflection} ({w}x{h}, {out.seconds:.1f} s)")
     return 0

@@ -29,10 +29,15 @@ class ReflectSettings:
     """refuse weights without a JSON whose sha256 matches"""
     threads: int = 0
     """torch threads (0 = torch's default)"""
+    balance: float = InferSettings.balance
+    """plain weights only: show the network its water at this grey mean colour and give the
+    photo's colours back (0 = off; InferSettings.balance)"""
 
     def validate(self) -> None:
         if self.work_size < 0 or (0 < self.work_size < 224):
             raise InputError(f"--work-size must be 0 or at least 224, got {self.work_size}")
+        if not 0.0 <= self.balance <= 1.0:
+            raise InputError(f"--balance must be in [0, 1], got {self.balance}")
         if self.threads < 0:
             raise InputError(f"--threads must be 0 or positive, got {self.threads}")
 
@@ -62,11 +67,11 @@ def reflect_scene(scene: Scene | str | Path, settings: ReflectSettings = Reflect
     mask = scene.mask()
     net = load_net(settings.weights, check_sha256=settings.check_sha256)
     t0 = time.perf_counter()
-    tex = predict_reflection(photo, mask, net, InferSettings(work_size=settings.work_size))
+    tex = predict_reflection(photo, mask, net, InferSettings(work_size=settings.work_size, balance=settings.balance))
     dt = time.perf_counter() - t0
     scene.set_reflection(tex, source="network")
     scene.record("reflection", source="network", weights=str(settings.weights or "bundled"),
-                 work_size=settings.work_size, seconds=round(dt, 2))
+                 work_size=settings.work_size, balance=settings.balance, seconds=round(dt, 2))
     scene.save()
     h, w = tex.shape[:2]
     return ReflectOutput(scene.file(REFLECTION_FILE), (w, h), dt)
