@@ -40,6 +40,7 @@ JS_FILES = (
     "js/pipeline.js",
     "js/controls.js",
     "js/input.js",
+    "js/maskedge.js",
     "js/api.js",
     "js/main.js",
 )
@@ -190,6 +191,7 @@ def viewer_data(
         _check_images(ph, mask, rf, f"viewer image set {i}")
     params = list(params) or [Params()]
     h, w = mask.shape
+    photo_w, photo_h = w, h  # before any downscale: the pixels `stillwave segment --water X,Y` takes
     scale = settings.max_size / max(w, h)
     if scale < 1.0:
         from ..render import SceneImages
@@ -216,6 +218,8 @@ def viewer_data(
         },
         "width": w,
         "height": h,
+        "photo_width": photo_w,
+        "photo_height": photo_h,
         "photos": [u or _png_data_uri(p) for p, u in zip(photos, photo_uris or [None] * len(photos))],
         "reflections": [_png_data_uri(r) for r in reflections],
         "mask": _png_data_uri(mask),

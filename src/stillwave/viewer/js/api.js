@@ -34,6 +34,11 @@ SW_VIEWER.api = function (app, ready) {
     readPixels: () => SW_VIEWER.b64(pipeline.readPixels()), timeFrames, timings, glError: () => app.gl.getError(),
     // the one-off cost of a view change: the collision precompute, synchronised (ms)
     measurePrecompute: () => { dirty.precompute = true; renderFrame(true); return timings.precompute; },
+    // the mask-edge overlay: on / off, and what it shows (1 byte per canvas pixel) or would show
+    setMaskEdge: (on) => app.edge.set(on),
+    maskEdgePixels: () => SW_VIEWER.b64(app.edge.pixels()),
+    maskEdgeExpected: (win) => SW_VIEWER.b64(app.edge.edgeMap(win || state.window)),
+    photoPixel: input.photoPixel,
     maskAndBoundary: () => ({ mask: SW_VIEWER.b64(pipeline.mask()), boundary: SW_VIEWER.b64(new Uint8Array(pipeline.boundary().buffer)) }),
   };
 };

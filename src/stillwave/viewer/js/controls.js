@@ -125,6 +125,7 @@ SW_VIEWER.controls = function (app) {
     $("mode").value = state.mode;
     $("mode").addEventListener("change", (e) => setMode(e.target.value));
     $("view-reset").addEventListener("click", () => app.input.setWindow([0, 0, 1, 1]));
+    $("mask-edge").addEventListener("change", (e) => app.edge.set(e.target.checked));
     $("place").addEventListener("change", (e) => { state.placing = e.target.checked; });
     // radius and colour apply to the next balls and to the last one placed
     const lastBall = () => state.balls[state.balls.length - 1];

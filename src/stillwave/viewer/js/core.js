@@ -64,6 +64,7 @@ SW_VIEWER.model = function (data, qs) {
     ballReflection: true,
     tl: 0,
     frames: 0,
+    maskEdge: false,   // the mask-edge overlay (js/maskedge.js)
   };
   return {
     data, qs, specs, settings, sets, fittedAt, state,

@@ -37,10 +37,21 @@ SW_VIEWER.input = function (app) {
     dirty.frame = true;
     return true;
   }
+  // the photo pixel under the mouse, in the scene photo's own pixels (what --water X,Y takes)
+  function photoPixel(u, v) {
+    const pw = app.data.photo_width || W, ph = app.data.photo_height || H;
+    return [Math.min(pw - 1, Math.max(0, Math.floor(u * pw))), Math.min(ph - 1, Math.max(0, Math.floor(v * ph)))];
+  }
+  function showPhotoPixel(ev) {
+    const [x, y] = photoPixel(...canvasUV(ev));
+    const out = document.getElementById("photo-xy");
+    if (out) out.textContent = `photo pixel ${x},${y}`;
+  }
   function bind() {
     let drag = null;
     canvas.addEventListener("mousedown", (e) => { drag = { x: e.clientX, y: e.clientY, w: state.window.slice(), moved: false }; });
     window.addEventListener("mousemove", (e) => {
+      if (e.target === canvas) showPhotoPixel(e);
       if (!drag) return;
       const r = canvas.getBoundingClientRect();
       const dx = (e.clientX - drag.x) / r.width, dy = (e.clientY - drag.y) / r.height;
@@ -68,5 +79,5 @@ SW_VIEWER.input = function (app) {
       setWindow([u + (w[0] - u) * k, v + (w[1] - v) * k, u + (w[2] - u) * k, v + (w[3] - v) * k]);
     }, { passive: false });
   }
-  return { bind, setWindow, addBall };
+  return { bind, setWindow, addBall, photoPixel };
 };

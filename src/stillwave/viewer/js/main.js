@@ -10,6 +10,7 @@
   app.pipeline = SW_VIEWER.pipeline(app);
   app.controls = SW_VIEWER.controls(app);
   app.input = SW_VIEWER.input(app);
+  app.edge = SW_VIEWER.maskEdge(app);
   const { state, dirty, settings, pipeline, gl } = app;
 
   let last = null;
@@ -20,6 +21,7 @@
     }
     last = now;
     if (dirty.frame || dirty.spectrum) pipeline.renderFrame();
+    app.edge.draw();
     if (state.frames % 15 === 0) app.controls.setClock();
     requestAnimationFrame(tick);
   }
@@ -33,6 +35,7 @@
       if (!app.input.addBall(b.u, b.v, b.radius, b.color)) console.warn(`ball at ${b.u}, ${b.v} is not on the water`);
     }
     pipeline.renderFrame();
+    app.edge.set(app.qs.get("edge") === "1");
     requestAnimationFrame(tick);
     const err = gl.getError();
     if (err) console.error(`WebGL error 0x${err.toString(16)} after the first frame`);
