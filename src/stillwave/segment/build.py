@@ -13,10 +13,23 @@ import torch
 
 from ..errors import InputError
 from ..provenance import sha256_file as _sha256
+from .mosaic import MosaicWaterNet
 from .net import WaterNet
 
 __all__ = ["WEIGHTS_DIR", "WATER_WEIGHTS", "build_water", "build_random_water", "BUILDERS",
-           "load_water_state", "save_water_weights"]
+           "load_water_state", "save_water_weights", "water_net_for", "ARCHITECTURES"]
+
+#: The water networks a weights file can hold, by the prefix of its parameter names.
+ARCHITECTURES = {"deeplab.": WaterNet, "mosaic.": MosaicWaterNet}
+
+
+def water_net_for(sd: dict, source="weights"):
+    """An empty water network of the architecture whose parameter names `sd` holds."""
+    for prefix, cls in ARCHITECTURES.items():
+        if sd and all(k.startswith(prefix) for k in sd):
+            return cls()
+    raise InputError(f"segmentation {source} hold no known network (parameter names start with "
+                     f"{sorted({k.split('.')[0] for k in sd})[:4]}; expected one of {sorted(ARCHITECTURES)})")
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 #: The shipped, fine-tuned water model and its provenance record (sha256, command, commit).
@@ -24,10 +37,10 @@ WATER_WEIGHTS = WEIGHTS_DIR / "segment_water.safetensors"
 WATER_RECORD = WEIGHTS_DIR / "segment_water.json"
 
 
-def build_random_water(seed: int = 0) -> WaterNet:
-    """Random initialisation, deterministic in `seed` (tests)."""
+def build_random_water(seed: int = 0, arch: str = "deeplab"):
+    """Random initialisation, deterministic in `seed` (tests); arch "deeplab" or "mosaic"."""
     g = torch.Generator().manual_seed(seed)
-    net = WaterNet()
+    net = ARCHITECTURES[arch.rstrip(".") + "."]()
     with torch.no_grad():
         for p in net.parameters():
             fan = max(1, p[0].numel()) if p.ndim > 1 else 1
@@ -50,8 +63,9 @@ def load_water_state(path: str | Path, *, sha256: str | None = None) -> dict[str
     return {k: v.float() for k, v in sd.items()}
 
 
-def build_water(weights: str | Path | None = None) -> WaterNet:
-    """The shipped water model (default) or a user's own safetensors file of the same layout."""
+def build_water(weights: str | Path | None = None):
+    """The shipped water model (default) or a user's own safetensors file of one of the
+    ARCHITECTURES (WaterNet on the DeepLab, MosaicWaterNet on MOSAIC), told by its names."""
     if weights is None:
         if not WATER_WEIGHTS.is_file() or not WATER_RECORD.is_file():
             raise InputError(f"the shipped segmentation weights are missing ({WATER_WEIGHTS}); reinstall stillwave or pass --mask")
@@ -59,7 +73,7 @@ def build_water(weights: str | Path | None = None) -> WaterNet:
         sd = load_water_state(WATER_WEIGHTS, sha256=rec["sha256"])
     else:
         sd = load_water_state(weights)
-    net = WaterNet()
+    net = water_net_for(sd, str(weights or WATER_WEIGHTS))
     try:
         net.load_state_dict(sd)
     except RuntimeError as e:
@@ -67,7 +81,7 @@ def build_water(weights: str | Path | None = None) -> WaterNet:
     return net.eval()
 
 
-def save_water_weights(net: WaterNet, path: str | Path, *, half: bool = True) -> str:
+def save_water_weights(net, path: str | Path, *, half: bool = True) -> str:
     """Write `net`'s weights as safetensors (float16 by default, to stay a few MB); -> sha256."""
     from safetensors.torch import save_file
 
