@@ -171,7 +171,7 @@ def importer_agreement() -> dict | None:
     return {"mean": float(np.mean(list(per.values()))), "min": float(min(per.values())), "per_photo": per}
 
 
-def _timing_child(photo_path: str, runs: int) -> None:
+def _timing_child(photo_path: str, runs: int, weights: str | None = None) -> None:
     import cv2
 
     from stillwave.io import load_photo
@@ -185,7 +185,7 @@ def _timing_child(photo_path: str, runs: int) -> None:
         photo[:1400] = (170, 190, 220)
         photo[1400:] = (30, 60, 90)
     t, c = time.perf_counter(), time.process_time()
-    pred = NetPredictor(build_water())
+    pred = NetPredictor(build_water(weights))
     pred(np.zeros((1, 512, 512, 3), np.uint8))  # warm-up: load, export to ONNX, make the sessions
     warm = (time.perf_counter() - t, time.process_time() - c)
     secs, cpu, patches = [], [], None
@@ -200,7 +200,7 @@ def _timing_child(photo_path: str, runs: int) -> None:
                       "peak_rss_mb": peak_rss_mb()}))
 
 
-def _backend_child(runs: int) -> None:
+def _backend_child(runs: int, weights: str | None = None) -> None:
     from stillwave.segment.build import build_water
     from stillwave.segment.infer import NetPredictor
 
@@ -208,7 +208,7 @@ def _backend_child(runs: int) -> None:
     batch = rng.integers(0, 255, (4, 512, 512, 3), dtype=np.uint8)
     out = {}
     for backend in ("torch", "onnxruntime"):
-        pred = NetPredictor(build_water(), backend=backend)
+        pred = NetPredictor(build_water(weights), backend=backend)
         pred(batch[:1])  # warm-up (export, sessions)
         cpu, wall = [], []
         for _ in range(max(runs, MIN_RUNS)):
@@ -231,13 +231,16 @@ def main() -> int:
     ap.add_argument("--skip-baseline", action="store_true")
     ap.add_argument("--max-edge", type=int, default=None,
                     help="the framework's finest level (default: PatchSettings' default, 2048)")
+    ap.add_argument("--weights", default=None,
+                    help="score this safetensors file (a WaterNet or MosaicWaterNet) instead of the shipped weights")
+    ap.add_argument("--skip-photos", action="store_true", help="leave out the real photos and the authors' scenes")
     ap.add_argument("--_time", dest="time_photo", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.time_photo is not None:
-        _timing_child(a.time_photo, a.runs)
+        _timing_child(a.time_photo, a.runs, a.weights)
         return 0
     if a.backend_ratio:
-        _backend_child(a.runs)
+        _backend_child(a.runs, a.weights)
         return 0
 
     import torch
@@ -247,17 +250,23 @@ def main() -> int:
 
     t0 = time.time()
     rec = json.loads(WATER_RECORD.read_text()) if WATER_RECORD.is_file() else {}
+    if a.weights:
+        from stillwave.provenance import sha256_file
+
+        side = Path(a.weights).with_suffix(".json")
+        rec = {**rec, **(json.loads(side.read_text()) if side.is_file() else {}), "sha256": sha256_file(a.weights)}
     comps = list(heldout_composites(a.n_synthetic, rec.get("heldout_sky_photos")))
-    photos = list(hand_masks())
-    authors = list(authors_masks()) if AUTHORS.is_dir() else []
+    photos = [] if a.skip_photos else list(hand_masks())
+    authors = list(authors_masks()) if AUTHORS.is_dir() and not a.skip_photos else []
     from stillwave.segment.infer import PatchSettings
 
     st = PatchSettings(max_edge=a.max_edge) if a.max_edge else PatchSettings()
     res: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
                              "loadavg_start": os.getloadavg()[0]}}
-    res["weights"] = {"sha256": rec.get("sha256"), "steps": rec.get("steps"), "git_commit": rec.get("git_commit")}
+    res["weights"] = {"file": a.weights or "shipped", "sha256": rec.get("sha256"), "steps": rec.get("steps"),
+                      "git_commit": rec.get("git_commit"), "architecture": rec.get("architecture")}
     res["max_edge"] = st.max_edge
-    ours = score(build_water(), comps, photos, authors, st)
+    ours = score(build_water(a.weights), comps, photos, authors, st)
     res["iou_synthetic"] = float(np.mean(ours["synthetic"])) if comps else None
     res["iou_synthetic_min"] = float(np.min(ours["synthetic"])) if comps else None
     res["iou_photos_mean"], res["iou_photos_min"] = _mean_min(ours["photos"])
@@ -286,7 +295,8 @@ def main() -> int:
             res["importer_agreement_min"] = agree["min"]
     if not a.skip_timing:
         big = PHOTOS / "lomiri-Bridge_by_Sander_Klootwijk.jpg"
-        out = subprocess.run([sys.executable, __file__, "--_time", str(big) if big.is_file() else "", "--runs", str(a.runs)],
+        out = subprocess.run([sys.executable, __file__, "--_time", str(big) if big.is_file() else "", "--runs", str(a.runs),
+                              *(["--weights", a.weights] if a.weights else [])],
                              capture_output=True, text=True)
         if out.returncode != 0:
             print(out.stderr[-3000:], file=sys.stderr)

@@ -142,12 +142,13 @@ def _shoreline(rng: np.random.Generator, w: int, top: float, bottom: float, h: i
 
 def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *, objects: np.ndarray | None = None,
                    sky_water: np.ndarray | None = None, settings=None, haze: float = 0.0,
-                   recolour: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                   recolour: float = 0.0, posts: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore;
     sky_water: (h, w) uint8, the original model's water probability (255 = 1) on it: the
     photo's own water, where it shows above the new shoreline, is labelled IGNORE (not "dry").
     haze / recolour: probabilities of the dry-land augmentations (`augment_dry`; 0: none,
-    and the random stream is then exactly the one without them).
+    and the random stream is then exactly the one without them); posts: probability of reeds
+    and posts standing in the water (`_paste_posts`; 0: none, the same stream).
     -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not, IGNORE)."""
     from stillwave.render import RenderSettings, SceneImages, render_frame
 
@@ -189,6 +190,8 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     label = is_water(mask).astype(np.uint8)
     if objects is not None and rng.random() < 0.35:
         img, label = _paste_objects(img, label, objects, rng)
+    if posts > 0 and rng.random() < posts:
+        img, label = _paste_posts(img, label, shore, frame, rng)
     if wcrop is not None:
         wf = cv2.resize(np.ascontiguousarray(wcrop), (W, H), interpolation=cv2.INTER_LINEAR)
         dry = ~is_water(mask)
@@ -220,6 +223,36 @@ def augment_dry(frame: np.ndarray, rng: np.random.Generator, *, haze: float = 0.
         a = amax * np.clip(1.0 - np.arange(H, dtype=np.float32) / (reach * H), 0.0, 1.0) ** gamma
         f = f * (1.0 - a[:, None, None]) + c[None, None, :] * a[:, None, None]
     return np.clip(f + 0.5, 0, 255).astype(np.uint8)
+
+
+def _paste_posts(img, label, shore, frame, rng):
+    """Reeds and posts standing in the water (issue 15: the bundled example lost its reeds to
+    the water): thin, near-vertical strokes from below the water's top edge up past it or
+    ending in the water, coloured like the shore (dark stems, weathered wood), labelled
+    not-water; their mirror image in the water is left to the water (a real reflection)."""
+    img, label = img.copy(), label.copy()
+    H, W = label.shape
+    land = frame[: max(2, int(shore.min()))].reshape(-1, 3)
+    n = int(rng.integers(3, 40))
+    reeds = rng.random() < 0.6  # a reed bed: many thin stems in one stretch; else a few posts
+    x0 = rng.uniform(0, W)
+    for _ in range(n):
+        x = (x0 + rng.normal(0, W * 0.08)) % W if reeds else rng.uniform(0, W)
+        top_y = float(shore[int(x)])
+        depth = rng.uniform(0.02, 0.35) * (H - top_y)
+        foot = min(H - 1.0, top_y + depth)
+        height = rng.uniform(0.01, 0.12) * H if reeds else rng.uniform(0.02, 0.2) * H
+        head = foot - height  # above the shoreline, or still in the water for a short post
+        width = rng.uniform(0.6, 2.0) if reeds else rng.uniform(1.5, 0.02 * W + 2)
+        lean = rng.normal(0, 0.15 if reeds else 0.03) * height
+        c = land[int(rng.integers(len(land)))].astype(np.float32) * rng.uniform(0.3, 0.9)
+        tmp = np.zeros((H, W), np.uint8)
+        cv2.line(tmp, (int(round(x)), int(round(foot))), (int(round(x + lean)), int(round(head))), 1,
+                 max(1, int(round(width))), lineType=cv2.LINE_8)
+        on = tmp > 0
+        img[on] = np.clip(c + rng.normal(0, 8, 3), 0, 255).astype(np.uint8)
+        label[on & (label != IGNORE)] = 0
+    return img, label
 
 
 def _paste_objects(img, label, src, rng):

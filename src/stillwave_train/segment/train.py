@@ -32,6 +32,24 @@ REPO = Path(__file__).resolve().parents[3]
 DEFAULT_TFLITE = REPO / ".." / "shared" / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
 
 
+def start_net(arch: str, tflite: Path):
+    """The network a run starts from (and the teacher of its pseudo-labels): the water head on
+    the ADE20K DeepLab ("deeplab", from --tflite) or on MOSAIC R4 ("mosaic", from --mosaic)."""
+    if arch == "mosaic":
+        from .mosaic_import import build_mosaic_water
+
+        return build_mosaic_water(tflite)
+    from .tflite_import import build_water_from_tflite
+
+    return build_water_from_tflite(tflite)
+
+
+def backbone_of(net):
+    """(stem, blocks) of either water network, for freezing the early layers."""
+    inner = getattr(net, "mosaic", None) or net.deeplab.backbone
+    return inner.stem, inner.blocks
+
+
 def _log(msg: str) -> None:
     print(time.strftime("%H:%M:%S"), msg, flush=True)
 
@@ -43,8 +61,7 @@ def _save_npz(path: Path, **arrs) -> None:
 
 
 # --- stage 1: pseudo-labels ------------------------------------------------------------------
-def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 1024) -> list[Path]:
-    from .tflite_import import build_water_from_tflite
+def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 1024, arch: str = "deeplab") -> list[Path]:
     from .data import load_small, pseudo_label
     from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
 
@@ -56,7 +73,7 @@ def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 10
         f = out_dir / f"{i:03d}_{p.stem[:40]}.npz"
         if not f.exists():
             if teacher is None:
-                teacher = NetPredictor(build_water_from_tflite(tflite))
+                teacher = NetPredictor(start_net(arch, tflite))
             img = load_small(p, longest)
             prob = water_probability(img, teacher, settings=PatchSettings(max_edge=longest)).prob
             lab = pseudo_label(prob)
@@ -66,22 +83,21 @@ def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 10
     return done
 
 
-def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 768) -> dict[str, np.ndarray]:
+def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 768, arch: str = "deeplab") -> dict[str, np.ndarray]:
     """The original model's water probability (uint8, 255 = 1) on each photo as
     data.load_small(p, longest) loads it; cached. Composites use it to ignore a sky photo's
     own water instead of calling it dry."""
-    from .tflite_import import build_water_from_tflite
     from .data import load_small
     from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
 
-    d = cache / f"teacher{longest}"
+    d = cache / (f"teacher{longest}" if arch == "deeplab" else f"teacher{longest}_{arch}")
     d.mkdir(parents=True, exist_ok=True)
     teacher, out = None, {}
     for p in photos:
         f = d / (hashlib.sha1(str(p).encode()).hexdigest()[:16] + ".npy")
         if not f.exists():
             if teacher is None:
-                teacher = NetPredictor(build_water_from_tflite(tflite))
+                teacher = NetPredictor(start_net(arch, tflite))
             m = water_probability(load_small(p, longest), teacher, settings=PatchSettings(max_edge=longest)).mask
             tmp = f.with_suffix(".tmp.npy")
             np.save(tmp, m)
@@ -92,7 +108,7 @@ def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 7
 
 # --- stage 2: composites ---------------------------------------------------------------------
 def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size: int, seed: int,
-                    water: dict[str, np.ndarray], haze: float = 0.0, recolour: float = 0.0) -> list[Path]:
+                    water: dict[str, np.ndarray], haze: float = 0.0, recolour: float = 0.0, posts: float = 0.0) -> list[Path]:
     from .data import load_small, make_composite
 
     out_dir = cache / f"synth_{split}"
@@ -109,7 +125,7 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
             k = int(rng.integers(len(skies)))
             obj = skies[int(rng.integers(len(skies)))]
             img, lab = make_composite(skies[k], rng, size, objects=obj, sky_water=water[str(photos[k])], haze=haze,
-                                      recolour=recolour)
+                                      recolour=recolour, posts=posts)
             _save_npz(f, image=img, label=lab)
             if i % 50 == 0:
                 _log(f"composite {split} {i}/{n} ({time.time() - t0:.0f} s)")
@@ -211,17 +227,19 @@ def _loss(net, x, y):
 
 def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, minutes: float, max_steps: int,
           batch: int, crop: int, lr: float, freeze_blocks: int, seed: int, restart: bool = False,
-          snapshots: bool = False) -> Path:
+          snapshots: bool = False, arch: str = "deeplab", l2sp: float = 0.0) -> Path:
     import torch
-
-    from .tflite_import import build_water_from_tflite
 
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     ckpt = cache / "checkpoint.pt"
-    net = build_water_from_tflite(tflite)
+    net = start_net(arch, tflite)
+    # L2-SP (Li et al. 2018): a pull towards the starting weights, so a fine-tune keeps what
+    # the original network knew (weight l2sp on the sum of squared differences).
+    start = {k: v.detach().clone() for k, v in net.named_parameters()} if l2sp > 0 else None
     # The early, high-resolution layers are kept as ADE20K trained them (cheaper, less overfitting).
-    frozen = [net.deeplab.backbone.stem, *net.deeplab.backbone.blocks[:freeze_blocks]]
+    stem, blocks = backbone_of(net)
+    frozen = [stem, *blocks[:freeze_blocks]]
     for m in frozen:
         for p in m.parameters():
             p.requires_grad_(False)
@@ -268,6 +286,8 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
         src = s_syn if step % 2 == 0 else s_real
         x, y = src.batch(batch)
         loss = _loss(net, x, y)
+        if start is not None:
+            loss = loss + l2sp * sum(((p - start[k]) ** 2).sum() for k, p in net.named_parameters() if p.requires_grad)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -307,6 +327,12 @@ def _init_checkpoint(ckpt: Path, src: Path, average: Path | None, w: float) -> N
 
 
 # --- stage 4: export -------------------------------------------------------------------------
+ARCH_RECORD = {
+    "deeplab": {"architecture": "stillwave.segment.net.WaterNet (DeepLabV3+ MobileNetV2, OS16, water head over ADE20K classes 22, 27)",
+                "origin": "fine-tuned from deeplabv3_mnv2_ade20k_uint8.tflite (mlcommons/mobile_models, Apache-2.0); see segment_NOTICE"},
+    "mosaic": {"architecture": "stillwave.segment.mosaic.MosaicWaterNet (MOSAIC R4 multi-kernel pyramid, OS16, water head over ADE20K-top31 classes 22, 27)",
+               "origin": "fine-tuned from mosaic_r4_ade20k31_uint8.tflite (mlcommons/mobile_open R4, MLCommons Association License = Apache-2.0 text); see segment_NOTICE"},
+}
 #: The code whose changes make a provenance record "modified since commit".
 CODE_PATHS = ("src/stillwave/segment", "src/stillwave_train/segment")
 
@@ -314,12 +340,12 @@ CODE_PATHS = ("src/stillwave/segment", "src/stillwave_train/segment")
 def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
     import torch
 
-    from stillwave.segment.build import save_water_weights
-    from stillwave.segment.net import WaterNet
+    from stillwave.segment.build import save_water_weights, water_net_for
 
     st = torch.load(cache / "checkpoint.pt", weights_only=False)
-    net = WaterNet()
+    net = water_net_for(st["net"], "checkpoint")
     avg = info.pop("average", None)
+    start_w = info.pop("average_start", None)
     swa_from = info.pop("swa_from", None)
     if swa_from is not None:
         # Stochastic weight averaging: the uniform mean of the run's snapshots (one per
@@ -344,6 +370,11 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
         other = torch.load(path, weights_only=False)
         net.load_state_dict(_blend(st["net"], other["net"], w))
         info["averaged_with"] = {"checkpoint": str(path), "checkpoint_steps": int(other["step"]), "its_weight": w}
+    elif start_w:
+        # WiSE-FT against the run's own start (the imported network): (1 - w) * fine-tuned + w * start.
+        tflite, w = start_w
+        net.load_state_dict(_blend(st["net"], start_net(info["arch"], tflite).state_dict(), w))
+        info["averaged_with_start"] = {"model": str(tflite), "its_weight": w}
     else:
         net.load_state_dict(st["net"])
     sha = save_water_weights(net, out)
@@ -353,8 +384,7 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
         "sha256": sha,
         "bytes": out.stat().st_size,
         "dtype": "float16",
-        "architecture": "stillwave.segment.net.WaterNet (DeepLabV3+ MobileNetV2, OS16, water head over ADE20K classes 22, 27)",
-        "origin": "fine-tuned from deeplabv3_mnv2_ade20k_uint8.tflite (mlcommons/mobile_models, Apache-2.0); see segment_NOTICE",
+        **(ARCH_RECORD[info.get("arch", "deeplab")]),
         "command": "python -m stillwave_train.segment.train " + " ".join(argv),
         "git_commit": commit,
         "code_modified_since_commit": dirty,
@@ -372,6 +402,12 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cache", type=Path, required=True, help="folder for pseudo-labels, composites and the checkpoint")
     ap.add_argument("--tflite", type=Path, default=DEFAULT_TFLITE, help="the ADE20K model (shared/models)")
+    ap.add_argument("--arch", choices=["deeplab", "mosaic"], default="deeplab",
+                    help="the network to fine-tune: the ADE20K DeepLab (--tflite) or MOSAIC R4 (--mosaic); its own water head is the pseudo-label teacher")
+    ap.add_argument("--mosaic", type=Path, default=None, help="the MOSAIC R4 model (default shared/models/mosaic_r4_ade20k31_uint8.tflite)")
+    ap.add_argument("--l2sp", type=float, default=0.0, help="training: weight of the pull towards the starting weights (L2-SP; 0: none)")
+    ap.add_argument("--average-start", type=float, default=0.0,
+                    help="export: average the weights with the run's starting network, this its weight (WiSE-FT; 0: none)")
     ap.add_argument("--photos", type=Path, default=REPO / ".." / "shared" / "photos", help="folder of real photos")
     ap.add_argument("--minutes", type=float, default=50.0, help="wall-time budget of the training stage in this run")
     ap.add_argument("--max-steps", type=int, default=3000, help="length of the learning-rate schedule")
@@ -387,6 +423,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="extra training composites with hazy / recoloured dry land (data.augment_dry)")
     ap.add_argument("--haze", type=float, default=0.6, help="share of the --augmented composites with haze")
     ap.add_argument("--recolour", type=float, default=0.4, help="share of the --augmented composites recoloured")
+    ap.add_argument("--posts", type=float, default=0.0, help="share of the --augmented composites with reeds and posts in the water")
     ap.add_argument("--mine", type=int, default=0,
                     help="hard-example mining: N candidate composites (half plain, half with --haze, new seeds), scored by --mine-weights")
     ap.add_argument("--mine-keep", type=int, default=300, help="mining: how many of the hardest candidates to train on")
@@ -411,6 +448,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stage", choices=["all", "pseudo", "data", "train", "export"], default="all")
     ap.add_argument("--out", type=Path, default=REPO / "src" / "stillwave" / "weights" / "segment_water.safetensors")
     a = ap.parse_args(argv)
+    if a.arch == "mosaic":
+        from .mosaic_import import DEFAULT_MOSAIC
+
+        a.tflite = a.mosaic or DEFAULT_MOSAIC
 
     from .data import registry_photos, shared_photos
 
@@ -424,17 +465,17 @@ def main(argv: list[str] | None = None) -> int:
     train_src = [p for p in pool if p not in held_all]
     held_src, syn_src = held_all, train_src
     if a.stage == "pseudo":
-        make_pseudo(a.cache, a.tflite, train_src)
+        make_pseudo(a.cache, a.tflite, train_src, arch=a.arch)
         return 0
     if a.stage in ("all", "data", "train"):
-        real = make_pseudo(a.cache, a.tflite, train_src)
-        water = teacher_maps(a.cache, a.tflite, pool)
+        real = make_pseudo(a.cache, a.tflite, train_src, arch=a.arch)
+        water = teacher_maps(a.cache, a.tflite, pool, arch=a.arch)
         synth = make_composites(a.cache, "train", a.synthetic, syn_src, size=a.size, seed=a.seed, water=water)
         make_composites(a.cache, "heldout", a.heldout, held_src, size=a.size, seed=a.seed + 1000, water=water)
         if a.augmented:
-            synth += make_composites(a.cache, f"augmented_h{a.haze:g}_r{a.recolour:g}", a.augmented, syn_src,
-                                     size=a.size, seed=a.seed + 2000,
-                                     water=water, haze=a.haze, recolour=a.recolour)
+            synth += make_composites(a.cache, f"augmented_h{a.haze:g}_r{a.recolour:g}" + (f"_p{a.posts:g}" if a.posts else ""),
+                                     a.augmented, syn_src, size=a.size, seed=a.seed + 2000,
+                                     water=water, haze=a.haze, recolour=a.recolour, posts=a.posts)
         if a.mine:
             from stillwave.segment.build import build_water
             from stillwave.segment.infer import NetPredictor
@@ -451,13 +492,15 @@ def main(argv: list[str] | None = None) -> int:
         _init_checkpoint(a.cache / "checkpoint.pt", a.init_from, a.init_average, a.init_average_weight)
     if a.stage in ("all", "train"):
         train(a.cache, a.tflite, real, synth, minutes=a.minutes, max_steps=a.max_steps, batch=a.batch, crop=a.crop,
-              lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed, restart=a.restart, snapshots=a.snapshots)
+              lr=a.lr, freeze_blocks=a.freeze_blocks, seed=a.seed, restart=a.restart, snapshots=a.snapshots,
+              arch=a.arch, l2sp=a.l2sp)
     if a.stage in ("all", "export", "train"):
         export(a.cache, a.out, argv, {"real_photos": len(train_src), "composite_sky_photos": len(syn_src),
                                       "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic,
-                                      "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "crop": a.crop,
+                                      "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "posts": a.posts, "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
-                                      "threads": 1, "commit": start_commit,
+                                      "threads": 1, "commit": start_commit, "arch": a.arch, "l2sp": a.l2sp,
+                                      "average_start": (a.tflite, a.average_start) if a.average_start else None,
                                       **({"mined": {"candidates": a.mine, "kept": a.mine_keep, "per_photo": a.mine_per_photo,
                                                     "repeat": a.mine_repeat, "scored_by": str(a.mine_weights or "shipped weights"),
                                                     "seeds": [a.seed + 3000, a.seed + 4000]}} if a.mine else {}),
