@@ -87,3 +87,21 @@ def test_mining_keeps_the_hardest_composites_with_a_cap_per_photo(tmp_path):
     assert rec["per_photo"] == {str(photos[1]): 2, str(photos[0]): 1}
     # Cached: a second call returns the same selection without scoring.
     assert mine_composites(tmp_path, [(files, seed)], photos, None, keep=4, per_photo=0.5) == kept
+
+
+def test_reeds_and_posts_stand_in_the_water_as_dry_strokes():
+    sky = np.random.default_rng(2).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    plain = make_composite(sky, np.random.default_rng(11), 128)
+    off = make_composite(sky, np.random.default_rng(11), 128, posts=0.0)
+    assert np.array_equal(plain[0], off[0]) and np.array_equal(plain[1], off[1])  # off: the same stream
+    n_cut = 0
+    for seed in range(11, 17):
+        img, lab = make_composite(sky, np.random.default_rng(seed), 128, posts=1.0)
+        base = make_composite(sky, np.random.default_rng(seed), 128)[1]
+        cut = (base == 1) & (lab == 0)  # water that became dry: the strokes
+        assert not ((base == 0) & (lab == 1)).any()  # nothing dry became water
+        n_cut += int(cut.sum())
+        if cut.any():
+            # thin strokes: most columns of the cut hold few of its pixels' width in a row
+            assert cut.sum() < 0.3 * (base == 1).sum()
+    assert n_cut > 50
