@@ -94,7 +94,10 @@ def test_shipped_weights_are_recorded():
     data = WATER_WEIGHTS.read_bytes()
     assert hashlib.sha256(data).hexdigest() == rec["sha256"]
     assert len(data) == rec["bytes"] <= 10 * 1024 * 1024
-    assert rec["command"].startswith("python -m stillwave.segment.train") and len(rec["git_commit"]) == 40
+    assert rec["command"].startswith("python -m stillwave_train.segment.train --arch mosaic") and len(rec["git_commit"]) == 40
     notice = (WEIGHTS_DIR / "segment_NOTICE").read_text()
-    assert "Apache License" in notice and "mlcommons/mobile_models" in notice
+    assert "Apache License" in notice and "mlcommons/mobile_open" in notice and "mlcommons/mobile_models" in notice
+    # the DeepLab weights shipped before issue 15 stay loadable with --weights, with their record
+    old = json.loads((WEIGHTS_DIR / "segment_water_deeplab.json").read_text())
+    assert hashlib.sha256((WEIGHTS_DIR / "segment_water_deeplab.safetensors").read_bytes()).hexdigest() == old["sha256"]
     assert (WEIGHTS_DIR / "segment_LICENSE-Apache-2.0.txt").is_file()
