@@ -87,7 +87,9 @@ def test_auto_says_when_it_falls_back_to_torch(shipped, monkeypatch, recwarn):
     monkeypatch.setattr(infer, "onnxruntime_available", lambda: False)
     with pytest.warns(RuntimeWarning, match="onnxruntime is not installed"):
         assert NetPredictor(shipped).backend == "torch"
+    recwarn.clear()
     NetPredictor(shipped, backend="torch")  # asked for: no warning
+    assert not [w for w in recwarn if "not installed" in str(w.message)]
     monkeypatch.undo()
     recwarn.clear()
     assert NetPredictor(shipped).backend == "onnxruntime"
