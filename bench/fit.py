@@ -203,6 +203,10 @@ def _spread(vals) -> dict:
     return {"median": float(np.median(v)), "min": min(v), "max": max(v), "n": len(v)}
 
 
+#: FitConfig fields set from the command line (--camera-prior): every fit of stage_fit uses them
+FIT_OVERRIDES: dict = {}
+
+
 def _save(stage: str, obj: dict) -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     tmp = RESULTS / f".fit_{stage}.json.tmp"
@@ -321,7 +325,7 @@ def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None,
                 t0 = time.perf_counter()
                 c0 = time.process_time()
                 load0 = os.getloadavg()[0]
-                r = estimate_params(im, FitConfig(optimizer=opt, budget_seconds=budget, seed=seed), start=start,
+                r = estimate_params(im, FitConfig(optimizer=opt, budget_seconds=budget, seed=seed, **FIT_OVERRIDES), start=start,
                                     backbone=backbone, energies=(cheap, full, refine), t_start=t0)
                 run = {"seed": seed, "energy": r.energy, "dists": r.dists, "hist": r.hist, "search_energy": r.search_energy,
                        "refine_energy": r.refine_energy, "evals": r.evals, "refine_evals": r.refine_evals,
@@ -503,7 +507,15 @@ def main() -> int:
     ap.add_argument("--cuckoo-scenes", default=None, help="default: the real photos")
     ap.add_argument("--seeds", default="0,1,2", help="seeds of each (scene, optimiser) fit (at least 3 for a figure)")
     ap.add_argument("--quick", action="store_true", help="short run to check the plumbing (10 s fits, 2 scenes, 3 seeds)")
+    ap.add_argument("--camera-prior", type=float, default=None,
+                    help="weight of the fit's camera prior (default: FitConfig's; 0: off)")
+    ap.add_argument("--results-tag", default="", help="write the results under bench/results/TAG/ (a variant's own folder)")
     args = ap.parse_args()
+    if args.camera_prior is not None:
+        FIT_OVERRIDES["camera_prior"] = args.camera_prior
+    if args.results_tag:
+        global RESULTS
+        RESULTS = RESULTS / args.results_tag
 
     from stillwave.fit.dists import load_backbone
 
@@ -511,7 +523,6 @@ def main() -> int:
     print(f"[bench] DISTS backbone: {backbone.metric_name}", file=sys.stderr, flush=True)
     seeds = tuple(int(x) for x in args.seeds.split(","))
     if args.quick:  # its own results folder: a plumbing run never mixes with the real one
-        global RESULTS
         RESULTS = RESULTS / "quick"
         args.budget, args.candidates, args.cuckoo_evals = 10.0, 8, 200
     if args.stage not in ("report", "rescore"):

@@ -20,6 +20,11 @@ seconds (on a loaded machine compare variants with --max-evals, not with the bud
 
     python bench/realism.py [--scenes 1,8_1] [--budget 60] [--max-evals N] [--fit-args "..."]
                             [--max-side 1024] [--no-auto] [--out DIR] [--work DIR] [--tag NAME]
+
+With --photos NAME,... (or all), the water photos of ../shared/photos instead: the automatic
+pipeline alone (there is no reference), rendered with our own mask and judged inside the hand
+mask of bench/segment_masks.json (water polygons; ignored and not-water parts left out), with the
+IoU of our mask against it. Sheets photo | automatic, JSON realism-photos[-TAG].json.
 """
 
 from __future__ import annotations
@@ -180,6 +185,7 @@ def run_scene(name: str, args, judge, backbone) -> dict:
     settings = RenderSettings()  # the video's: 512² grid
     stills = {"reference": _still(images, ref, (w, h), settings), "fitted": _still(images, fitted, (w, h), settings)}
     row: dict = {"scene": name, "size": [w, h], "fit": fit, "ref_params": _geom(ref), "fit_params": _geom(fitted)}
+    row["fit_camera_prior"] = (sc.fit or {}).get("camera_prior")
     auto_p = None
     if not args.no_auto:
         d_auto = work / f"{name}-auto"
@@ -239,6 +245,93 @@ def run_scene(name: str, args, judge, backbone) -> dict:
     return row
 
 
+def _hand_mask(name: str, shape) -> np.ndarray | None:
+    """The hand mask of ../shared/photos/NAME as bench/segment.py rasterises it: 1 water, 0 not, 255 ignored."""
+    spec = json.loads((REPO / "bench" / "segment_masks.json").read_text())["photos"].get(name)
+    if spec is None:
+        return None
+    sys.path.insert(0, str(REPO / "bench"))
+    from segment import hand_mask
+
+    if list(spec["size"]) != [shape[1], shape[0]]:
+        raise SystemExit(f"{name} is {shape[1]}x{shape[0]}, its polygons were drawn on {spec['size']}")
+    return hand_mask(spec, shape)
+
+
+def run_photo(name: str, args, judge) -> dict:
+    """One water photo of ../shared/photos through the automatic pipeline, judged in the hand mask."""
+    from PIL import Image
+
+    from stillwave.masks import WATER_THRESHOLD
+    from stillwave.render import RenderSettings, SceneImages
+    from stillwave.scene import Scene
+
+    src = SHARED / "photos" / name
+    d = Path(args.work) / f"photo-{Path(name).stem}-auto"
+    fit = _kept_fit(d) if args.keep_fits else None
+    if fit is None:
+        _sw("scene", str(src), "-o", str(d), "--force")
+        _sw("segment", str(d))
+        _sw("reflect", str(d))
+        fit = _fit(d, args.budget, args.max_evals, args.seed, shlex.split(args.fit_args))
+    sc = Scene.open(d)
+    p = sc.params()[0]
+    photo, ours = sc.photo(), sc.mask()
+    hand = _hand_mask(name, photo.shape[:2])
+    h0, w0 = ours.shape
+    scale = min(1.0, args.max_side / max(h0, w0)) if args.max_side else 1.0
+    w, h = max(16, round(w0 * scale)), max(16, round(h0 * scale))
+    images = SceneImages.from_arrays(photo, ours, sc.reflection())
+    images = images.resized(w, h) if (w, h) != (w0, h0) else images
+    still = _still(images, p, (w, h), RenderSettings())
+    tmp = Path(args.out) / "_tmp" / (args.tag or "untagged")
+    tmp.mkdir(parents=True, exist_ok=True)
+    stem = Path(name).stem
+    pp, mp, rp = tmp / f"{stem}-photo.png", tmp / f"{stem}-handmask.png", tmp / f"{stem}-automatic.png"
+    photo_small = np.asarray(Image.fromarray(photo).resize((w, h), Image.BILINEAR))
+    Image.fromarray(photo_small).save(pp)
+    Image.fromarray(((hand == 1) * 255).astype(np.uint8)).resize((w, h), Image.NEAREST).save(mp)
+    Image.fromarray(still).save(rp)
+    row: dict = {"photo": name, "size": [w, h], "fit": fit, "auto_params": _geom(p)}
+    row["judge_automatic"] = {k: round(v, 4) for k, v in judge.judge(str(pp), str(rp), str(mp)).items()}
+    scored = hand != 255
+    a, b = ours >= WATER_THRESHOLD, hand == 1
+    row["mask_iou"] = round(float((a & b & scored).sum() / max(1, ((a | b) & scored).sum())), 4)
+    row["auto_grad_ratio"] = row["judge_automatic"]["grad_ratio"]
+    row["auto_lowpass_corr"] = row["judge_automatic"]["lowpass_corr"]
+    row["auto_horizon_row_frac"] = round(_horizon_row(p, 1), 4)
+    lg = abs(math.log(max(row["auto_grad_ratio"], 1e-9)))
+    row["grad_within_25pct"] = bool(lg <= math.log(1.25) + 1e-12)
+    tag = f"-{args.tag}" if args.tag else ""
+    _sheet(Path(args.out) / f"photo-{stem}{tag}.png", [photo_small, still], ["photo", f"automatic{tag} (our mask)"])
+    return row
+
+
+def main_photos(args, judge) -> int:
+    spec = json.loads((REPO / "bench" / "segment_masks.json").read_text())["photos"]
+    names = sorted(spec) if args.photos == "all" else args.photos.split(",")
+    rows = []
+    for name in names:
+        if not (SHARED / "photos" / name).is_file():
+            print(f"skipped {name}: not in {SHARED / 'photos'}", file=sys.stderr)
+            continue
+        t0 = time.perf_counter()
+        row = run_photo(name, args, judge)
+        row["seconds_photo"] = round(time.perf_counter() - t0, 1)
+        rows.append(row)
+        print(json.dumps({k: row[k] for k in ("photo", "auto_grad_ratio", "auto_lowpass_corr", "mask_iou",
+                                              "auto_params", "seconds_photo")} | {"evals": row["fit"].get("evals")}),
+              flush=True)
+    mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in ("auto_grad_ratio", "auto_lowpass_corr", "mask_iou")} if rows else {}
+    summary = {"tag": args.tag, "fit_args": args.fit_args, "budget": args.budget, "max_evals": args.max_evals,
+               "max_side": args.max_side, "load_avg": os.getloadavg(), "n": len(rows),
+               "grad_within_25pct": sum(r["grad_within_25pct"] for r in rows), "mean": mean,
+               "photos": {r["photo"]: r for r in rows}}
+    (Path(args.out) / f"realism-photos{'-' + args.tag if args.tag else ''}.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", default=",".join(SCENES))
@@ -253,7 +346,15 @@ def main(argv=None) -> int:
     ap.add_argument("--work", default=None, help="scene folders (default OUT/scenes)")
     ap.add_argument("--tag", default="", help="name of this variant (sheet file names, the JSON)")
     ap.add_argument("--backbone", default="auto")
+    ap.add_argument("--photos", default="", help="the water photos of ../shared/photos (comma list or 'all') instead of the authors' scenes")
     args = ap.parse_args(argv)
+    if args.photos:
+        args.work = args.work or str(Path(args.out) / "scenes")
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        if not (SHARED / "photos").is_dir():
+            print(json.dumps({"skipped": f"{SHARED / 'photos'} absent"}))
+            return 0
+        return main_photos(args, _judge_module())
     if not DEMO.is_dir():
         print(f"skipped: {DEMO} is absent (the authors' demo scenes are not in this checkout)", file=sys.stderr)
         print(json.dumps({"skipped": f"{DEMO} absent"}))

@@ -34,3 +34,9 @@ def scene_dir(tmp_path, synth):
     save_png(tmp_path / "r.png", refl)
     create_scene(tmp_path / "in.png", tmp_path / "scene", mask_path=tmp_path / "m.png", reflection_path=tmp_path / "r.png")
     return tmp_path / "scene"
+
+
+@pytest.fixture(scope="session")
+def truth():
+    """The parameters the ``synth`` scene was rendered with."""
+    return TRUTH

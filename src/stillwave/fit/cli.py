@@ -10,6 +10,7 @@ from ..errors import InputError
 from ..params import load_params_file
 from .optimizers import OPTIMIZERS
 from .energy import DETAIL_WEIGHT, VARIANTS
+from .priors import CAMERA_PRIOR_WEIGHT
 
 __all__ = ["register", "run_fit", "run_energy"]
 
@@ -52,6 +53,15 @@ def register(sub) -> None:
     p.add_argument("--grid", type=int, default=None, help="FFT grid of every energy of the fit (default: the energies' 128)")
     p.add_argument("--detail-weight", type=float, default=DETAIL_WEIGHT,
                    help=f"weight of the energy's detail term (default {DETAIL_WEIGHT}; 0: the paper's energy)")
+    p.add_argument("--camera-prior", type=float, default=CAMERA_PRIOR_WEIGHT, metavar="W",
+                   help=f"weight of the soft camera prior (default {CAMERA_PRIOR_WEIGHT}; 0: off): vertical fov of "
+                        "ordinary lenses (40-60 deg landscape, 40-70 portrait, or the EXIF lens's +-5), height 15-75 "
+                        "and pitch 65-105 as in the paper's published sets; quadratic outside")
+    p.add_argument("--no-exif", action="store_true", help="ignore the photo's EXIF focal length in the camera prior")
+    p.add_argument("--final-views", type=int, default=1, metavar="N",
+                   help="the final decision averages the full energy over N times of the wave loop (default 1)")
+    p.add_argument("--final-grid", type=int, default=None, metavar="N",
+                   help="FFT grid of the final decision (default: the fit's; 512: the video's, the sea shown)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_fit)
 
@@ -119,6 +129,7 @@ def run_fit(args: argparse.Namespace) -> int:
         resume=args.resume, energy=args.energy, refine=None if args.refine == "none" else args.refine,
         refine_share=args.refine_share, colors=args.colors, backbone=args.backbone, vgg16=args.vgg16,
         ranges=args.ranges, horizon_prior=args.horizon_prior, grid=args.grid, detail_weight=args.detail_weight,
+        camera_prior=args.camera_prior, exif=not args.no_exif, final_views=args.final_views, final_grid=args.final_grid,
     )
     try:
         out = fit_scene(args.dir, settings, progress=not args.quiet)

@@ -12,16 +12,33 @@ demo the realism bench judges with.
 prior pulls the camera's horizon (render.horizon_v) to just above it. Not the default either:
 the mask alone cannot tell a sea horizon from a lake's straight far shore, above which the
 horizon lies hidden (bench/fit.py's synthetic scenes are such lakes).
+
+``CameraPrior``: a soft prior on the camera (the default, weight ``CAMERA_PRIOR_WEIGHT``), added to
+the energy like the coverage penalty: nothing inside a band, quadratic outside it.
+* the vertical field of view: the lenses photos are taken with. A phone's main camera (26 mm
+  equivalent, 4:3) has 53 deg vertically in landscape and 67 deg in portrait; a 24-50 mm lens on a
+  3:2 frame 27-53 deg in landscape. So the band is [40, 60] deg for a landscape photo and [40, 70]
+  for a portrait one, penalised per 10 deg beyond (the renderer's own range starts at 45). When the
+  photo's EXIF gives FocalLengthIn35mmFilm (``exif_vfov``), the band is that lens's vertical field of
+  view +- 5 deg instead, clipped into the renderer's [45, 90].
+* height and pitch: the span of the paper's 26 published sets (height 17.9-74.7 in the demo's units,
+  angle 68-105 deg), as [15, 75] and [65, 105], penalised per octave of height below / above and per
+  10 deg of pitch beyond. This part is empirical (the paper's fits, not physics): the renderer's
+  lengths are the demo's units (its heights of 50 "m" look at rocks a few metres away), and what a
+  low camera gives away is its near water, large faceted plates close to the lens.
 """
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..masks import WATER_THRESHOLD
 from ..params import Params
 
-__all__ = ["SEARCH_RANGES", "clip_to_ranges", "open_water_top", "horizon_penalty", "HORIZON_WEIGHT",
+__all__ = ["CameraPrior", "CAMERA_PRIOR_WEIGHT", "exif_vfov", "vfov_from_35mm", "SEARCH_RANGES", "clip_to_ranges", "open_water_top", "horizon_penalty", "HORIZON_WEIGHT",
            "HORIZON_TOLERANCE", "HORIZON_OFFSET"]
 
 SEARCH_RANGES: dict[str, dict[str, tuple[float, float]]] = {
@@ -75,3 +92,104 @@ def horizon_penalty(params: Params, top: float | None, weight: float = HORIZON_W
     from ..render import horizon_v
 
     return float(weight * max(0.0, abs(horizon_v(params) - top) - HORIZON_TOLERANCE))
+
+
+#: Weight of the camera prior (energy per squared unit of excess: 10 deg of fov or pitch, an
+#: octave of height). 0.05: a fov of 70 deg on a landscape photo costs 0.05, 80 deg 0.2, about the
+#: energy gap between a good and a poor candidate of the authors' scenes.
+CAMERA_PRIOR_WEIGHT = 0.05
+#: Vertical fov bands (deg) of ordinary lenses, landscape and portrait photos.
+FOV_BAND_LANDSCAPE = (40.0, 60.0)
+FOV_BAND_PORTRAIT = (40.0, 70.0)
+#: Half-width of the band around the EXIF lens's vertical fov (deg).
+EXIF_FOV_TOLERANCE = 5.0
+#: The renderer's fov range (Params.fov), which an EXIF fov is clipped into.
+_FOV_RANGE = (45.0, 90.0)
+#: Height and pitch bands: the paper's 26 published sets, a little widened.
+HEIGHT_BAND = (15.0, 75.0)
+ANGLE_BAND = (65.0, 105.0)
+_DIAG_35MM = math.hypot(36.0, 24.0)
+
+
+def vfov_from_35mm(f35: float, width: int, height: int) -> float:
+    """Vertical field of view (deg) of an image ``width`` x ``height`` (upright) taken with a lens of
+    35-mm-equivalent focal length ``f35`` (mm). The equivalent is defined on the diagonal (the 35-mm
+    frame's 43.3 mm matched to the image's), so it holds for any aspect and orientation."""
+    if not (f35 > 0 and width > 0 and height > 0):
+        raise ValueError("focal length and size must be positive")
+    d_v = _DIAG_35MM * height / math.hypot(width, height)
+    return math.degrees(2.0 * math.atan(d_v / (2.0 * f35)))
+
+
+def exif_vfov(path, size: tuple[int, int] | None = None) -> float | None:
+    """The vertical fov (deg) the photo's EXIF FocalLengthIn35mmFilm gives, or None (no EXIF, no such
+    tag, unreadable file). ``size``: the upright (width, height); default: the file's, swapped when
+    its EXIF orientation turns it by 90 deg. FocalLength alone is not used: without the sensor size
+    it does not give the angle. A digital zoom is trusted as recorded: phones (Apple) include it in
+    the 35-mm equivalent of the image they store, which is the zoomed crop."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            ex = im.getexif()
+            f35 = ex.get_ifd(0x8769).get(0xA405) if ex else None
+            w, h = im.size
+            if ex and ex.get(0x0112, 1) in (5, 6, 7, 8):
+                w, h = h, w
+    except (OSError, ValueError, SyntaxError):
+        return None
+    try:
+        f35 = float(f35)
+    except (TypeError, ValueError):
+        return None
+    if not f35 > 0:
+        return None
+    if size is not None:
+        w, h = size
+    return vfov_from_35mm(f35, w, h)
+
+
+@dataclass(frozen=True)
+class CameraPrior:
+    """weight * sum of squared excesses beyond the bands (fov and pitch per 10 deg, height per
+    octave); 0 inside them."""
+
+    weight: float = CAMERA_PRIOR_WEIGHT
+    fov_band: tuple[float, float] = FOV_BAND_LANDSCAPE
+    height_band: tuple[float, float] = HEIGHT_BAND
+    angle_band: tuple[float, float] = ANGLE_BAND
+    source: str = "lenses (landscape)"
+
+    @classmethod
+    def for_photo(cls, width: int, height: int, exif_fov: float | None = None,
+                  weight: float = CAMERA_PRIOR_WEIGHT) -> "CameraPrior":
+        """The prior for a photo of that upright size, centred on its EXIF lens when known."""
+        if exif_fov is not None and math.isfinite(exif_fov) and exif_fov > 0:
+            c = min(max(exif_fov, _FOV_RANGE[0]), _FOV_RANGE[1])
+            lo, hi = max(_FOV_RANGE[0], c - EXIF_FOV_TOLERANCE), min(_FOV_RANGE[1], c + EXIF_FOV_TOLERANCE)
+            if hi - lo < 2 * EXIF_FOV_TOLERANCE:  # at the renderer's limit: keep the band's width
+                lo, hi = (lo, lo + 2 * EXIF_FOV_TOLERANCE) if lo == _FOV_RANGE[0] else (hi - 2 * EXIF_FOV_TOLERANCE, hi)
+            return cls(weight=weight, fov_band=(lo, hi), source=f"EXIF 35-mm equivalent ({exif_fov:.1f} deg)")
+        if height > width:
+            return cls(weight=weight, fov_band=FOV_BAND_PORTRAIT, source="lenses (portrait)")
+        return cls(weight=weight, fov_band=FOV_BAND_LANDSCAPE, source="lenses (landscape)")
+
+    def excess(self, p: Params) -> tuple[float, float, float]:
+        """(fov, height, angle) excess beyond the bands, in units of 10 deg, octaves, 10 deg."""
+        def out(v, band):
+            return max(0.0, band[0] - v, v - band[1])
+
+        f = out(p.fov, self.fov_band) / 10.0
+        hlo, hhi = self.height_band
+        hgt = max(0.0, math.log2(hlo / p.height), math.log2(p.height / hhi)) if p.height > 0 else math.inf
+        a = out(p.angle, self.angle_band) / 10.0
+        return f, hgt, a
+
+    def penalty(self, p: Params) -> float:
+        if self.weight <= 0:
+            return 0.0
+        return float(self.weight * sum(e * e for e in self.excess(p)))
+
+    def describe(self) -> dict:
+        return {"weight": self.weight, "fov_band": list(self.fov_band), "height_band": list(self.height_band),
+                "angle_band": list(self.angle_band), "source": self.source}

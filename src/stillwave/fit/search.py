@@ -23,7 +23,8 @@ from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
 from .energy import DEFAULT_RIDGE, DETAIL_WEIGHT, Energy, energy_variant
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import OPTIMIZERS, make_optimizer
-from .priors import HORIZON_WEIGHT, SEARCH_RANGES, clip_to_ranges, horizon_penalty, open_water_top
+from .priors import (CAMERA_PRIOR_WEIGHT, HORIZON_WEIGHT, SEARCH_RANGES, CameraPrior, clip_to_ranges, horizon_penalty,
+                     open_water_top)
 
 __all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts",
            "make_energy"]
@@ -71,6 +72,16 @@ class FitConfig:
     horizon_weight: float = 0.0
     #: weight of the energy's detail term (energy.detail_term) in every energy of the fit
     detail_weight: float = DETAIL_WEIGHT
+    #: weight of the soft camera prior (priors.CameraPrior: fov of ordinary lenses, or the EXIF
+    #: lens's; height and pitch of the paper's sets), in every comparison of the fit; 0: off
+    camera_prior: float = CAMERA_PRIOR_WEIGHT
+    #: the photo's vertical fov from its EXIF 35-mm equivalent (priors.exif_vfov), the fov prior's centre
+    exif_fov: float | None = None
+    #: the final decision averages the full energy over this many views of the sea: the loop's
+    #: times k T / n (k = 0 .. n-1) of the search's wave seed; 1: the search's view alone
+    final_views: int = 1
+    #: FFT grid of the final decision's views (None: the fit's; 512: the video's, so the sea shown)
+    final_grid: int | None = None
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -79,6 +90,10 @@ class FitConfig:
             raise ValueError(f"colors must be solve or search, got {self.colors!r}")
         if isinstance(self.ranges, str) and self.ranges not in SEARCH_RANGES:
             raise ValueError(f"unknown ranges {self.ranges!r}; choose from {', '.join(SEARCH_RANGES)}")
+        if not (isinstance(self.final_views, int) and self.final_views >= 1):
+            raise ValueError(f"final_views must be an integer >= 1, got {self.final_views!r}")
+        if not self.camera_prior >= 0:
+            raise ValueError(f"camera_prior must be >= 0, got {self.camera_prior!r}")
 
     @property
     def box(self) -> dict:
@@ -114,7 +129,8 @@ class GeometryProblem:
     """A :class:`~stillwave.fit.evaluator.Problem` over unit vectors of the geometry (or all 22)."""
 
     def __init__(self, energy: Energy, base: Params, colors: str = "solve", keep: int = 64, ranges: dict | None = None,
-                 horizon_top: float | None = None, horizon_weight: float = HORIZON_WEIGHT):
+                 horizon_top: float | None = None, horizon_weight: float = HORIZON_WEIGHT,
+                 camera: CameraPrior | None = None):
         from ..params import SPEC_BY_NAME
 
         self.energy = energy
@@ -127,6 +143,7 @@ class GeometryProblem:
             self._hi[i] = (min(b, spec.hi) - spec.lo) / (spec.hi - spec.lo)
         self.horizon_top = horizon_top
         self.horizon_weight = horizon_weight
+        self.camera = camera
         self.base = base
         self.colors = colors
         # with solved colours, one more coordinate: log10 of the solve's ridge weight, in [-2, 0.5]
@@ -155,8 +172,10 @@ class GeometryProblem:
         return np.concatenate([g, [r]])
 
     def prior(self, p: Params) -> float:
-        """The penalties added to the energy: uncovered water, and the horizon prior when on."""
-        return COVERAGE_PENALTY * (1.0 - self.energy.coverage(p)) + horizon_penalty(p, self.horizon_top, self.horizon_weight)
+        """The penalties added to the energy: uncovered water, the camera prior and the horizon prior when on."""
+        cam = 0.0 if self.camera is None else self.camera.penalty(p)
+        return (COVERAGE_PENALTY * (1.0 - self.energy.coverage(p)) + cam
+                + horizon_penalty(p, self.horizon_top, self.horizon_weight))
 
     def render(self, x: np.ndarray):
         ps = [self.to_params(xi) for xi in x]
@@ -325,8 +344,37 @@ def make_energy(images, variant: str, config: FitConfig, backbone) -> Energy:
 
 
 def _horizon(images, config: FitConfig) -> dict:
+    """The priors of the problem: the horizon's (open water) and the camera's."""
     top = open_water_top(images.mask) if config.horizon_weight > 0 else None
-    return {"horizon_top": top, "horizon_weight": config.horizon_weight}
+    return {"horizon_top": top, "horizon_weight": config.horizon_weight, "camera": camera_prior(images, config)}
+
+
+def camera_prior(images, config: FitConfig) -> CameraPrior | None:
+    """The config's camera prior for the photo of ``images`` (None when its weight is 0)."""
+    if config.camera_prior <= 0:
+        return None
+    h, w = images.mask.shape[:2]
+    return CameraPrior.for_photo(w, h, config.exif_fov, weight=config.camera_prior)
+
+
+def final_view_energies(images, config: FitConfig, final: Energy | None, backbone) -> list[Energy]:
+    """The energies the final decision averages: ``final`` itself (when the views use the fit's
+    grid) and the other views, the loop's times k T / n at the search's wave seed."""
+    from ..render import RenderSettings
+    from .energy import SEARCH_SEED
+
+    if final is None:
+        return []
+    n, grid = config.final_views, config.final_grid
+    if n == 1 and grid is None:
+        return [final]
+    period = RenderSettings().loop_seconds
+    v = energy_variant(config.final_variant or "full", grid if grid is not None else config.grid)
+    out = [] if grid is not None else [final]
+    for k in range(0 if grid is not None else 1, n):
+        out.append(Energy(images, v, backbone=backbone, detail=config.detail_weight, seed=SEARCH_SEED,
+                          time=k * period / n))
+    return out
 
 
 def _refines(config: FitConfig) -> bool:
@@ -339,9 +387,11 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     # time for the final decision: rescore the top candidates with the full energy
     reserve = 0.0
     start_final = None
+    views = final_view_energies(images, config, final, final.backbone) if final is not None else []
     if final is not None:
         ts = time.perf_counter()
         start_final = final([start], solve=False)
+        start_views = _view_energy(views, final, start, start_final)
         t_full = time.perf_counter() - ts
         # the final decision rescores as many candidates as time allows, at least one
         reserve = max(3 * t_full, config.rescore_share * (config.budget_seconds or 0.0))
@@ -454,16 +504,16 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         # candidates are compared with the coverage penalty (see GeometryProblem.score); the
         # energy reported is the metric's own
         fprob = GeometryProblem(final, start, config.colors, horizon_top=problem.horizon_top,
-                                horizon_weight=problem.horizon_weight)
-        best_cmp = e + fprob.prior(start)
+                                horizon_weight=problem.horizon_weight, camera=problem.camera)
+        best_cmp = start_views + fprob.prior(start)
         deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
         for k, (_, _, cand) in enumerate(ranked.distinct_best(config.rescore_top)):
             if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
                 break
             ts = time.perf_counter()
             terms = final([cand], solve=False)
+            cmp = _view_energy(views, final, cand, terms) + fprob.prior(cand)
             t_full = time.perf_counter() - ts
-            cmp = float(terms.energy[0]) + fprob.prior(cand)
             if cmp < best_cmp:
                 best_cmp = cmp
                 chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
@@ -490,13 +540,19 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     )
 
 
+def _view_energy(views: list[Energy], final: Energy, p: Params, final_terms) -> float:
+    """The mean energy of ``p`` over the final decision's views (``final_terms``: its ``final`` terms)."""
+    es = [float(final_terms.energy[0]) if v is final else float(v([p], solve=False).energy[0]) for v in views]
+    return float(np.mean(es)) if es else float(final_terms.energy[0])
+
+
 def _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration, max_seconds, max_evals):
     """The search's last phase: JADE on the refine energy, seeded with the best distinct candidates
     of the cheap search (they are rescored first). Returns (refine problem, interrupted)."""
     from .optimizers import JADE
 
     rp = GeometryProblem(refine, start, config.colors, ranges=problem_box(problem), horizon_top=problem.horizon_top,
-                         horizon_weight=problem.horizon_weight)
+                         horizon_weight=problem.horizon_weight, camera=problem.camera)
     rp.evals = 0
     seeds = np.array([c[1] for c in problem.distinct_best(config.refine_pop, min_dist=0.02)])
     rev = Evaluator(rp, max_evals=max_evals, max_seconds=max_seconds, evals_offset=ev.evals, seconds_offset=ev.seconds)

@@ -24,6 +24,7 @@ from ..errors import InputError, Interrupted
 from ..params import Params
 from ..scene import FIT_BEST_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_STATE_FILE, Scene, as_scene
 from .energy import DETAIL_WEIGHT
+from .priors import CAMERA_PRIOR_WEIGHT
 from .search import DEFAULT_OPTIMIZER
 
 __all__ = ["FitSettings", "FitOutput", "FitInterrupted", "fit_scene", "read_log", "scene_images"]
@@ -63,6 +64,14 @@ class FitSettings:
     """FFT grid of every energy of the fit (None: the energy variants' own, 128)"""
     detail_weight: float = DETAIL_WEIGHT
     """weight of the energy's detail term (stillwave.fit.energy.detail_term; 0: the paper's energy)"""
+    camera_prior: float = CAMERA_PRIOR_WEIGHT
+    """weight of the soft camera prior (stillwave.fit.priors.CameraPrior; 0: off)"""
+    exif: bool = True
+    """centre the fov prior on the photo's EXIF 35-mm-equivalent focal length when it has one"""
+    final_views: int = 1
+    """views of the sea (times of the loop) the final decision averages (1: the search's alone)"""
+    final_grid: int | None = None
+    """FFT grid of the final decision's views (None: the fit's; 512: the video's)"""
 
 
 @dataclass(frozen=True)
@@ -154,6 +163,23 @@ def read_log(path: Path) -> list[dict]:
     return out
 
 
+def photo_exif_fov(scene: Scene) -> float | None:
+    """The vertical fov (deg) from the EXIF of the scene's photo (kept byte for byte when it is an
+    upright JPEG), else of the file the scene was made from, when it still exists; else None."""
+    from .priors import exif_vfov
+
+    meta = scene.meta.get("photo") or {}
+    w, h = meta.get("width"), meta.get("height")
+    if not (w and h):
+        h, w = scene.photo().shape[:2]
+    for p in (scene.path("photo"), meta.get("source")):
+        if p and Path(p).is_file():
+            fov = exif_vfov(p, size=(w, h))
+            if fov is not None:
+                return fov
+    return None
+
+
 def _sigterm(signum, frame):  # pragma: no cover - exercised by the kill test in a subprocess
     raise KeyboardInterrupt
 
@@ -167,7 +193,7 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     from ..io import atomic_write_text
     from .dists import load_backbone
     from .report import save_best_png, save_fit_png
-    from .search import FitConfig, estimate_params, make_energy
+    from .search import FitConfig, camera_prior, estimate_params, make_energy
 
     t_start = time.perf_counter()
     scene = as_scene(scene)
@@ -192,7 +218,9 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
                        seed=settings.seed + (evals0 if settings.resume else 0), variant=settings.energy,
                        colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share,
                        ranges=settings.ranges, horizon_weight=settings.horizon_prior, grid=settings.grid,
-                       detail_weight=settings.detail_weight)
+                       detail_weight=settings.detail_weight, camera_prior=settings.camera_prior,
+                       exif_fov=photo_exif_fov(scene) if settings.exif and settings.camera_prior > 0 else None,
+                       final_views=settings.final_views, final_grid=settings.final_grid)
     backbone = load_backbone(settings.backbone, vgg16_path=settings.vgg16)
     cheap = make_energy(images, config.variant, config, backbone)
     full = make_energy(images, "full", config, backbone)
@@ -250,6 +278,7 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     best_now.update(params=res.params, energy=res.energy, evals=res.evals, seconds=res.seconds,
                     variant=res.final_variant or config.variant)
     save_state(final=True)
+    cam = camera_prior(images, config)
     history = read_log(scene.file(FIT_LOG_FILE))
     save_fit_png(scene.file(FIT_PLOT_FILE), history, title=f"{optimizer}, energy {config.variant}")
     save_best_png(scene.file(FIT_BEST_FILE), full, res.params)
@@ -262,6 +291,8 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
         "metric": res.metric, "backbone": backbone.name,
         "evals": res.evals, "seconds": round(res.seconds, 2), "seed": settings.seed, "colors": settings.colors,
         "terminated": res.terminated, "resumed": bool(settings.resume),
+        "camera_prior": None if cam is None else cam.describe(),
+        "final_views": config.final_views, "final_grid": config.final_grid,
     }, optimizer=optimizer, seed=settings.seed, budget_seconds=settings.budget_seconds, metric=res.metric)
     files = tuple(scene.file(n) for n in (FIT_LOG_FILE, FIT_STATE_FILE, FIT_PLOT_FILE, FIT_BEST_FILE))
     return FitOutput(params=res.params, energy=res.energy, dists=res.dists, hist=res.hist, metric=res.metric,
