@@ -385,7 +385,8 @@ def main(argv=None) -> int:
         r["cpu_seconds_fit"] = r["fit"].get("cpu_seconds_process")
     keys = ("fit_grad_ratio", "ref_grad_ratio", "fit_lowpass_delta", "auto_grad_ratio", "auto_lowpass_delta", "seconds_fit",
             "cpu_seconds_fit", "horizon_delta_frac", "auto_horizon_delta_frac", "fit_energy_full", "ref_energy_full", "fit_energy_full256", "ref_energy_full256")
-    mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in keys if all(k in r for r in rows)}
+    mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in keys
+            if all(r.get(k) is not None for r in rows)}  # a kept fit has no CPU seconds
     mean["abs_log_fit_grad_ratio"] = round(float(np.mean([abs(math.log(r["fit_grad_ratio"])) for r in rows])), 4)
     mean["abs_horizon_delta_frac"] = round(float(np.mean([abs(r["horizon_delta_frac"]) for r in rows])), 4)
     targets = {t: sum(bool(r[t]) for r in rows) for t in ("target_grad", "target_lowpass", "target_horizon", "target_budget",

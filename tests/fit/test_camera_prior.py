@@ -127,3 +127,50 @@ def test_final_views(synth, backbone, truth):
     assert len(set(np.round(e, 6))) == 3
     assert _view_energy(vs, final, truth, final([truth])) == pytest.approx(np.mean(e), abs=1e-6)
     assert _view_energy([final], final, truth, final([truth])) == pytest.approx(e[0], abs=1e-6)
+
+
+def test_bf16_only_where_native(monkeypatch):
+    """oneDNN accepts bf16 on plain AVX-512 but emulates it (6x slower than float32 there): the CPU's
+    flags decide; without readable flags a timing does."""
+    import torch
+
+    from stillwave.fit import dists
+
+    if not (torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()):
+        pytest.skip("oneDNN has no bf16 on this CPU at all")
+    for flags, want in (({"avx512f", "avx2"}, False), ({"avx512f", "avx512_bf16"}, True), ({"amx_bf16"}, True)):
+        dists.bf16_supported.cache_clear()
+        monkeypatch.setattr(dists, "_cpu_flags", lambda f=flags: f)
+        assert dists.bf16_supported() is want
+    dists.bf16_supported.cache_clear()
+    monkeypatch.setattr(dists, "_cpu_flags", lambda: None)
+    monkeypatch.setattr(dists, "_bf16_faster", lambda: False)
+    assert dists.bf16_supported() is False
+    dists.bf16_supported.cache_clear()
+
+
+def test_process_age():
+    from stillwave.fit.stage import process_age
+
+    a = process_age()
+    assert 0.0 < a < 3600.0  # this test process started before the test, and not an hour ago
+
+
+def test_refinement_does_not_start_a_batch_past_the_budget(synth, backbone, monkeypatch):
+    """The refinement's Evaluator is new: it gets the measured cost of a full evaluation, so its first
+    batch (the whole population) is not started when it would overrun the time left."""
+    from stillwave.fit import search
+
+    seen = {}
+    real = search._refine
+
+    def spy(*a, **k):
+        seen["per_eval"] = k.get("per_eval")
+        return real(*a, **k)
+
+    monkeypatch.setattr(search, "_refine", spy)
+    images = synth[0]
+    cfg = FitConfig(budget_seconds=12.0, variant="tiny", refine_variant="cheap", final_variant="cheap", screen=8)
+    r = search.estimate_params(images, cfg, backbone=backbone)
+    assert seen["per_eval"] is not None and seen["per_eval"] > 0
+    assert r.seconds <= 12.0 + 2.0

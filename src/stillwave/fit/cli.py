@@ -122,7 +122,11 @@ def run_energy(args: argparse.Namespace) -> int:
 
 
 def run_fit(args: argparse.Namespace) -> int:
-    from .stage import FitInterrupted, FitSettings, fit_scene
+    import time
+
+    from .stage import FitInterrupted, FitSettings, fit_scene, process_age
+
+    t_start = time.perf_counter() - process_age()  # the budget covers the interpreter's start and imports
 
     settings = FitSettings(
         optimizer=args.optimizer, budget_seconds=args.budget_seconds, max_evals=args.max_evals, seed=args.seed,
@@ -132,7 +136,7 @@ def run_fit(args: argparse.Namespace) -> int:
         camera_prior=args.camera_prior, exif=not args.no_exif, final_views=args.final_views, final_grid=args.final_grid,
     )
     try:
-        out = fit_scene(args.dir, settings, progress=not args.quiet)
+        out = fit_scene(args.dir, settings, progress=not args.quiet, t_start=t_start)
     except FitInterrupted as e:
         print(f"stillwave fit: {e}", file=sys.stderr)
         return 130

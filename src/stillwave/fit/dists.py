@@ -12,6 +12,7 @@ from one of two local files, never downloaded:
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import os
 from dataclasses import dataclass
@@ -44,12 +45,56 @@ _C1 = _C2 = 1e-6
 PRECISIONS = ("fp32", "bf16", "auto")
 
 
-def bf16_supported() -> bool:
-    """True when oneDNN runs bfloat16 convolutions natively on this CPU (AVX512-BF16 or AMX)."""
+def _cpu_flags() -> set[str] | None:
+    """The CPU's feature flags from /proc/cpuinfo (Linux), or None where they cannot be read."""
     try:
-        return bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
+        with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    return set(line.split(":", 1)[1].split())
+    except OSError:
+        return None
+    return None
+
+
+def _bf16_faster(reps: int = 3) -> bool:
+    """Time one VGG-sized convolution in bfloat16 and in float32 (one thread's worth; ~0.2 s once)."""
+    import time
+
+    x = torch.randn(1, 64, 48, 48).contiguous(memory_format=torch.channels_last)
+    w = torch.randn(64, 64, 3, 3)
+    best = {}
+    with torch.inference_mode():
+        for dt in (torch.float32, torch.bfloat16):
+            xx, ww = x.to(dt), w.to(dt)
+            torch.nn.functional.conv2d(xx, ww, padding=1)
+            ts = []
+            for _ in range(reps):
+                t = time.perf_counter()
+                torch.nn.functional.conv2d(xx, ww, padding=1)
+                ts.append(time.perf_counter() - t)
+            best[dt] = min(ts)
+    return best[torch.bfloat16] * 1.2 < best[torch.float32]
+
+
+@functools.lru_cache(maxsize=1)
+def bf16_supported() -> bool:
+    """True when oneDNN runs bfloat16 convolutions natively, so fast, on this CPU (AVX512-BF16 or AMX).
+
+    oneDNN also accepts bf16 on plain AVX-512 CPUs (``_is_mkldnn_bf16_supported()`` is True there)
+    but emulates it: measured on a Xeon with avx512f and neither avx512_bf16 nor amx_bf16, a 64-channel
+    3x3 convolution at 64x64 on one thread took 37 ms in bf16 against 6 ms in float32, and the fit's
+    cheap energy scored 0.22 s per candidate (DISTS at 64 px). So the CPU flags decide where they can
+    be read, and a short timing elsewhere."""
+    try:
+        if not (torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()):
+            return False
     except (AttributeError, RuntimeError):
         return False
+    flags = _cpu_flags()
+    if flags is not None:
+        return bool(flags & {"avx512_bf16", "amx_bf16"})
+    return _bf16_faster()
 
 
 def _package_dir(name: str) -> Path | None:

@@ -391,6 +391,7 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     if final is not None:
         ts = time.perf_counter()
         start_final = final([start], solve=False)
+        t_one = time.perf_counter() - ts
         start_views = _view_energy(views, final, start, start_final)
         t_full = time.perf_counter() - ts
         # the final decision rescores as many candidates as time allows, at least one
@@ -489,7 +490,8 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     refined = None
     if refine is not None and not interrupted and problem.best:
         refined, interrupted = _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration,
-                                       None if search_seconds is None else ev.max_seconds + refine_seconds, refine_evals)
+                                       None if search_seconds is None else ev.max_seconds + refine_seconds, refine_evals,
+                                       per_eval=t_one if final is not None else None)
     search_time = time.perf_counter() - t0
 
     best_cheap = problem.best[0] if problem.best else (math.inf, None, start)
@@ -546,9 +548,14 @@ def _view_energy(views: list[Energy], final: Energy, p: Params, final_terms) -> 
     return float(np.mean(es)) if es else float(final_terms.energy[0])
 
 
-def _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration, max_seconds, max_evals):
+def _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration, max_seconds, max_evals,
+            per_eval=None):
     """The search's last phase: JADE on the refine energy, seeded with the best distinct candidates
-    of the cheap search (they are rescored first). Returns (refine problem, interrupted)."""
+    of the cheap search (they are rescored first). Returns (refine problem, interrupted).
+    ``per_eval``: seconds one refine evaluation is expected to take (the start's full energy, measured
+    at set-up), so that the refinement's first batch (its population) is not begun when it would run
+    past the budget: a new Evaluator knows no rate yet (a 60-s fit on a CPU without native bf16 ran
+    its 12 seeds for 33 s past its time)."""
     from .optimizers import JADE
 
     rp = GeometryProblem(refine, start, config.colors, ranges=problem_box(problem), horizon_top=problem.horizon_top,
@@ -557,6 +564,8 @@ def _refine(config, problem, refine, ev, rng, start, current, last_reported, ite
     seeds = np.array([c[1] for c in problem.distinct_best(config.refine_pop, min_dist=0.02)])
     rev = Evaluator(rp, max_evals=max_evals, max_seconds=max_seconds, evals_offset=ev.evals, seconds_offset=ev.seconds)
     rev.iteration = ev.iteration
+    if per_eval is not None and max_seconds is not None:
+        rev._per_eval = float(per_eval)
     rev.extra = {"energy": refine.variant.name}
     current[0] = rp
     last_reported[0] = math.inf

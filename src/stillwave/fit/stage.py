@@ -184,18 +184,35 @@ def _sigterm(signum, frame):  # pragma: no cover - exercised by the kill test in
     raise KeyboardInterrupt
 
 
-def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), *, progress: bool = False) -> FitOutput:
+def process_age() -> float:
+    """Seconds since this process started (Linux: /proc), or 0 where that cannot be read. The CLI's
+    fit starts its budget then, so that the interpreter's start and the imports (torch, numba: about
+    10 s on a busy 2-core machine) count against --budget-seconds, as a user's wall clock does."""
+    try:
+        with open("/proc/self/stat", encoding="ascii") as f:
+            start_ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime", encoding="ascii") as f:
+            uptime = float(f.read().split()[0])
+        age = uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+    return age if 0.0 <= age < 86400.0 else 0.0
+
+
+def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), *, progress: bool = False,
+              t_start: float | None = None) -> FitOutput:
     """Search the scene's render parameters and write them (and the fit's files) into it.
 
     ``progress``: a tqdm bar on stderr. Ctrl-C or SIGTERM (while this runs in the main thread)
     stops the search: the best so far is saved and FitInterrupted raised (resume with
-    ``FitSettings(resume=True)``)."""
+    ``FitSettings(resume=True)``). ``t_start``: ``time.perf_counter()`` when the budget began (default:
+    now; the CLI passes its process's start)."""
     from ..io import atomic_write_text
     from .dists import load_backbone
     from .report import save_best_png, save_fit_png
     from .search import FitConfig, camera_prior, estimate_params, make_energy
 
-    t_start = time.perf_counter()
+    t_start = time.perf_counter() if t_start is None else float(t_start)
     scene = as_scene(scene)
     images = scene_images(scene)
     if settings.budget_seconds is not None and settings.budget_seconds <= 0:
