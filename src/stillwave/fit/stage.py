@@ -184,6 +184,13 @@ def _sigterm(signum, frame):  # pragma: no cover - exercised by the kill test in
     raise KeyboardInterrupt
 
 
+#: Seconds kept from the budget for what follows the search: fit.png (matplotlib), best.png (a full
+#: render), scene.json and the interpreter's exit took 3.3-3.7 s after 60-s fits on this 2-core
+#: machine (bench: docs/FIT.md, fourth session); at most FINISH_SHARE of the budget.
+FINISH_SECONDS = 4.5
+FINISH_SHARE = 0.1
+
+
 def process_age() -> float:
     """Seconds since this process started (Linux: /proc), or 0 where that cannot be read. The CLI's
     fit starts its budget then, so that the interpreter's start and the imports (torch, numba: about
@@ -231,7 +238,10 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
             raise InputError(f"{state_path} is damaged ({e}); run without --resume") from None
         start, evals0, secs0 = best, int(st.get("evals", 0)), float(st.get("seconds", 0.0))
     optimizer = settings.optimizer
-    config = FitConfig(optimizer=optimizer, budget_seconds=settings.budget_seconds, max_evals=settings.max_evals,
+    budget = settings.budget_seconds
+    if budget is not None:  # what comes after the search (fit.png, best.png, scene.json, exit) is in the budget too
+        budget = budget - min(FINISH_SECONDS, FINISH_SHARE * budget)
+    config = FitConfig(optimizer=optimizer, budget_seconds=budget, max_evals=settings.max_evals,
                        seed=settings.seed + (evals0 if settings.resume else 0), variant=settings.energy,
                        colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share,
                        ranges=settings.ranges, horizon_weight=settings.horizon_prior, grid=settings.grid,
