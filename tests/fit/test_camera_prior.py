@@ -174,3 +174,24 @@ def test_refinement_does_not_start_a_batch_past_the_budget(synth, backbone, monk
     r = search.estimate_params(images, cfg, backbone=backbone)
     assert seen["per_eval"] is not None and seen["per_eval"] > 0
     assert r.seconds <= 12.0 + 2.0
+
+
+def test_best_ranks_with_the_prior_and_reports_the_energy_without_it():
+    """The search ranks energy + penalties; the state file and on_best get the metric's own energy
+    (what `stillwave energy` prints for the saved set), not the penalised one."""
+    from types import SimpleNamespace
+
+    class _E:
+        def coverage(self, p):
+            return 1.0
+
+        def score(self, frames):
+            return SimpleNamespace(energy=np.asarray(frames, float))
+
+    cam = CameraPrior.for_photo(1000, 667)
+    g = GeometryProblem(_E(), Params(), camera=cam)
+    wide, normal = Params(fov=85.0, height=40.0, angle=88.0), Params(fov=50.0, height=40.0, angle=88.0)
+    e = g.score(([0.30, 0.40], [wide, normal], np.zeros((2, 8))))
+    assert e[0] == pytest.approx(0.30 + cam.penalty(wide)) and e[1] == pytest.approx(0.40)
+    assert g.best[0][2] is normal  # 0.40 beats 0.30 + 0.31
+    assert g.raw_energy(g.best[0]) == pytest.approx(0.40) and g.raw_energy(g.best[1]) == pytest.approx(0.30)

@@ -150,7 +150,8 @@ class GeometryProblem:
         self.dim = len(GEOMETRY_NAMES) + 1 if colors == "solve" else len(PARAM_NAMES)
         self._base_u = base.to_unit()
         self.keep = keep
-        self.best: list[tuple[float, np.ndarray, Params]] = []  # sorted (energy, x, params)
+        self.best: list[tuple[float, np.ndarray, Params]] = []  # sorted (energy + prior, x, params)
+        self._raw: dict[int, float] = {}  # id(params) of the kept sets -> the energy without the prior
 
     def to_params(self, x: np.ndarray) -> Params:
         if self.colors == "search":
@@ -187,16 +188,23 @@ class GeometryProblem:
 
     def score(self, rendered) -> np.ndarray:
         frames, ps, x = rendered
-        e = self.energy.score(frames).energy
+        raw = self.energy.score(frames).energy
         # a camera whose horizon cuts through the water leaves part of it as the untouched
         # photo, which would score as a perfect match there: penalise the uncovered share
-        e = e + np.array([self.prior(p) for p in ps])
-        for ei, xi, pi in zip(e, x, ps):
+        e = raw + np.array([self.prior(p) for p in ps])
+        for ei, ri, xi, pi in zip(e, raw, x, ps):
             if len(self.best) < self.keep or ei < self.best[-1][0]:
                 self.best.append((float(ei), xi.copy(), pi))
+                self._raw[id(pi)] = float(ri)
                 self.best.sort(key=lambda t: t[0])
+                for gone in self.best[self.keep :]:
+                    self._raw.pop(id(gone[2]), None)
                 del self.best[self.keep :]
         return e
+
+    def raw_energy(self, cand: tuple[float, np.ndarray, Params]) -> float:
+        """The energy of a kept candidate without the penalties (what `stillwave energy` prints)."""
+        return self._raw.get(id(cand[2]), cand[0])
 
     def evaluate(self, x: np.ndarray, chunk: int = 4) -> np.ndarray:
         """score(render(x)), rendering chunk i + 1 in a worker thread while chunk i is scored."""
@@ -297,7 +305,8 @@ def estimate_params(
 
     ``start``: the initial parameter set (default: the defaults); it is always one start.
     ``extra_starts``: more starting sets (e.g. the best of an interrupted fit, for --resume).
-    ``on_best(params, energy)``: called when the search improves (the energy of the current phase:
+    ``on_best(params, energy)``: called when the search improves (the energy, without the priors' penalties,
+    of the current phase:
     the search's variant, then the refinement's, named in the iteration log's ``energy``).
     ``t_start``: ``time.perf_counter()`` when the budget started (default: now), so a caller's
     loading and set-up count against ``budget_seconds``.
@@ -435,7 +444,7 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         best = current[0].best
         if best and best[0][0] < last_reported[0] and on_best:
             last_reported[0] = best[0][0]
-            on_best(best[0][2], best[0][0])
+            on_best(best[0][2], current[0].raw_energy(best[0]))
 
     ev.on_iteration = iteration
     x_start = np.atleast_2d([problem.to_unit(p) for p in [start, *extra_starts]])
