@@ -97,8 +97,9 @@ def test_camera_prior_in_the_problem(synth):
         def coverage(self, p):
             return 1.0
 
-    cam = camera_prior(images, FitConfig())
+    cam = camera_prior(images, FitConfig(camera_prior=CAMERA_PRIOR_WEIGHT))
     assert cam is not None and cam.weight == CAMERA_PRIOR_WEIGHT
+    assert camera_prior(images, FitConfig()) is None  # off by default
     assert camera_prior(images, FitConfig(camera_prior=0.0)) is None
     g = GeometryProblem(_Cov(), Params(), camera=cam)
     wide = Params(fov=85.0, height=40.0, angle=88.0)

@@ -53,8 +53,8 @@ def register(sub) -> None:
     p.add_argument("--grid", type=int, default=None, help="FFT grid of every energy of the fit (default: the energies' 128)")
     p.add_argument("--detail-weight", type=float, default=DETAIL_WEIGHT,
                    help=f"weight of the energy's detail term (default {DETAIL_WEIGHT}; 0: the paper's energy)")
-    p.add_argument("--camera-prior", type=float, default=CAMERA_PRIOR_WEIGHT, metavar="W",
-                   help=f"weight of the soft camera prior (default {CAMERA_PRIOR_WEIGHT}; 0: off): vertical fov of "
+    p.add_argument("--camera-prior", type=float, default=0.0, metavar="W",
+                   help=f"weight of the soft camera prior (default 0: off; {CAMERA_PRIOR_WEIGHT} was measured): vertical fov of "
                         "ordinary lenses (40-60 deg landscape, 40-70 portrait, or the EXIF lens's +-5), height 15-75 "
                         "and pitch 65-105 as in the paper's published sets; quadratic outside")
     p.add_argument("--no-exif", action="store_true", help="ignore the photo's EXIF focal length in the camera prior")
@@ -121,12 +121,25 @@ def run_energy(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_cli_process() -> bool:
+    """True when this process is the `stillwave` command (``python -m stillwave`` or the console
+    script), not a program that calls the CLI's ``main`` (a test runner, a notebook), whose age says
+    nothing about this fit."""
+    from pathlib import Path
+
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    if getattr(spec, "name", None) in ("stillwave.__main__", "stillwave"):
+        return True
+    return Path(sys.argv[0] if sys.argv else "").name == "stillwave"
+
+
 def run_fit(args: argparse.Namespace) -> int:
     import time
 
     from .stage import FitInterrupted, FitSettings, fit_scene, process_age
 
-    t_start = time.perf_counter() - process_age()  # the budget covers the interpreter's start and imports
+    # the budget covers the interpreter's start and imports when the fit is what this process is for
+    t_start = time.perf_counter() - (process_age() if _is_cli_process() else 0.0)
 
     settings = FitSettings(
         optimizer=args.optimizer, budget_seconds=args.budget_seconds, max_evals=args.max_evals, seed=args.seed,

@@ -13,7 +13,9 @@ prior pulls the camera's horizon (render.horizon_v) to just above it. Not the de
 the mask alone cannot tell a sea horizon from a lake's straight far shore, above which the
 horizon lies hidden (bench/fit.py's synthetic scenes are such lakes).
 
-``CameraPrior``: a soft prior on the camera (the default, weight ``CAMERA_PRIOR_WEIGHT``), added to
+``CameraPrior``: a soft prior on the camera (opt-in, ``--camera-prior 0.05``; off by default: on the
+authors' scenes it moved the fov into the lens band but met no more targets, and it costs the
+synthetic suite, docs/FIT.md fourth session), added to
 the energy like the coverage penalty: nothing inside a band, quadratic outside it.
 * the vertical field of view: the lenses photos are taken with. A phone's main camera (26 mm
   equivalent, 4:3) has 53 deg vertically in landscape and 67 deg in portrait; a 24-50 mm lens on a

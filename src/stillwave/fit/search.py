@@ -23,7 +23,7 @@ from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
 from .energy import DEFAULT_RIDGE, DETAIL_WEIGHT, Energy, energy_variant
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import OPTIMIZERS, make_optimizer
-from .priors import (CAMERA_PRIOR_WEIGHT, HORIZON_WEIGHT, SEARCH_RANGES, CameraPrior, clip_to_ranges, horizon_penalty,
+from .priors import (HORIZON_WEIGHT, SEARCH_RANGES, CameraPrior, clip_to_ranges, horizon_penalty,
                      open_water_top)
 
 __all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts",
@@ -73,8 +73,10 @@ class FitConfig:
     #: weight of the energy's detail term (energy.detail_term) in every energy of the fit
     detail_weight: float = DETAIL_WEIGHT
     #: weight of the soft camera prior (priors.CameraPrior: fov of ordinary lenses, or the EXIF
-    #: lens's; height and pitch of the paper's sets), in every comparison of the fit; 0: off
-    camera_prior: float = CAMERA_PRIOR_WEIGHT
+    #: lens's; height and pitch of the paper's sets), in every comparison of the fit; 0: off (the
+    #: default: measured on the authors' scenes it did not pay for what it costs the synthetic suite,
+    #: docs/FIT.md fourth session); priors.CAMERA_PRIOR_WEIGHT (0.05) is the measured weight
+    camera_prior: float = 0.0
     #: the photo's vertical fov from its EXIF 35-mm equivalent (priors.exif_vfov), the fov prior's centre
     exif_fov: float | None = None
     #: the final decision averages the full energy over this many views of the sea: the loop's

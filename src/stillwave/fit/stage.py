@@ -24,7 +24,6 @@ from ..errors import InputError, Interrupted
 from ..params import Params
 from ..scene import FIT_BEST_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_STATE_FILE, Scene, as_scene
 from .energy import DETAIL_WEIGHT
-from .priors import CAMERA_PRIOR_WEIGHT
 from .search import DEFAULT_OPTIMIZER
 
 __all__ = ["FitSettings", "FitOutput", "FitInterrupted", "fit_scene", "read_log", "scene_images"]
@@ -64,8 +63,9 @@ class FitSettings:
     """FFT grid of every energy of the fit (None: the energy variants' own, 128)"""
     detail_weight: float = DETAIL_WEIGHT
     """weight of the energy's detail term (stillwave.fit.energy.detail_term; 0: the paper's energy)"""
-    camera_prior: float = CAMERA_PRIOR_WEIGHT
-    """weight of the soft camera prior (stillwave.fit.priors.CameraPrior; 0: off)"""
+    camera_prior: float = 0.0
+    """weight of the soft camera prior (stillwave.fit.priors.CameraPrior; 0: off, the default;
+    CAMERA_PRIOR_WEIGHT = 0.05 is the weight measured in docs/FIT.md)"""
     exif: bool = True
     """centre the fov prior on the photo's EXIF 35-mm-equivalent focal length when it has one"""
     final_views: int = 1
