@@ -1,5 +1,6 @@
 """Issue 13: the fit ends within its budget, set-up included (no minimum search time beyond it)."""
 
+import math
 import time
 
 
@@ -13,4 +14,4 @@ def test_setup_that_used_the_budget_leaves_no_search(synth, backbone):
     # as if loading and set-up had taken 10 s of the 5-s budget: the search must not start
     r = estimate_params(synth[0], cfg, backbone=backbone, energies=(cheap, full), t_start=time.perf_counter() - 10.0)
     assert r.evals == 0
-    assert r.energy == r.energy  # the start's full energy is reported (finite)
+    assert math.isfinite(r.energy)  # the start's full energy is reported (finite)

@@ -9,14 +9,14 @@ import sys
 from ..errors import InputError
 from ..params import load_params_file
 from .optimizers import OPTIMIZERS
-from .energy import DETAIL_WEIGHT, VARIANTS
+from .variants import DETAIL_WEIGHT, VARIANTS
 from .priors import CAMERA_PRIOR_WEIGHT
 
 __all__ = ["register", "run_fit", "run_energy"]
 
 
 def register(sub) -> None:
-    from .search import DEFAULT_OPTIMIZER
+    from .optimizers import DEFAULT_OPTIMIZER
 
     p = sub.add_parser(
         "fit",

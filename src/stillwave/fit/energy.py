@@ -30,6 +30,7 @@ from ..errors import NoWaterError
 from ..masks import WATER_THRESHOLD
 from ..params import Params
 from .colors import color_stats_batch, solve_colors
+from .variants import DETAIL_WEIGHT, VARIANTS, EnergyVariant, energy_variant
 from .dists import DISTS, Backbone, load_backbone
 from .histogram import hsv_histograms, hellinger
 
@@ -38,9 +39,6 @@ __all__ = ["EnergyVariant", "VARIANTS", "Energy", "energy_variant", "water_windo
 
 #: lambda of the paper: weight of the colour term.
 LAMBDA = 1.0
-#: mu: weight of the detail term (see detail_term; 0 switches it off). Chosen on fixed candidates
-#: of the authors' demo scenes against the realism judge (docs/FIT.md, issue 13).
-DETAIL_WEIGHT = 0.3
 #: Box-downsampling factors at which the detail term compares gradient magnitudes.
 DETAIL_SCALES = (1, 2, 4)
 #: Wave seed and time of every energy evaluation within a fit (fixed: deterministic energies).
@@ -52,45 +50,6 @@ SOLVE_CHUNK = 16
 DEFAULT_RIDGE = 0.1
 
 
-@dataclass(frozen=True)
-class EnergyVariant:
-    name: str
-    size: int  #: render (and histogram) resolution, square
-    grid: int  #: FFT grid of the renderer
-    stages: int = 5  #: VGG stages used by DISTS
-    dists_size: int | None = None  #: DISTS input resolution (None: ``size``)
-    march_steps: int = 32
-    #: DISTS arithmetic (dists.PRECISIONS). ``full`` is always float32: it is the reported energy.
-    #: Left out of the repr, which bench/fit.py uses as the key of the full energy's definition.
-    precision: str = field(default="fp32", repr=False)
-
-
-#: All variants but ``full256`` share the FFT grid (128), hence the wave realisation: with another
-#: grid the same seed gives other waves, and a search tuned to one realisation does not transfer
-#: (docs/FIT.md, performance).
-VARIANTS: dict[str, EnergyVariant] = {
-    "full": EnergyVariant("full", 256, 128, 5, None),
-    "cheap": EnergyVariant("cheap", 128, 128, 5, 64, precision="auto"),
-    "cheap-fp32": EnergyVariant("cheap-fp32", 128, 128, 5, 64),
-    "cheap128": EnergyVariant("cheap128", 128, 128, 3, 128, precision="auto"),
-    "tiny": EnergyVariant("tiny", 64, 128, 5, 64, march_steps=16, precision="auto"),
-    "full256": EnergyVariant("full256", 256, 256, 5, None),
-    "full-bf16": EnergyVariant("full-bf16", 256, 128, 5, None, precision="auto"),
-    "mid": EnergyVariant("mid", 128, 128, 5, 128, precision="auto"),
-}
-
-
-def energy_variant(variant: "str | EnergyVariant", grid: int | None = None) -> EnergyVariant:
-    """The named variant, with its FFT grid replaced by ``grid`` when given (named ``NAME@gGRID``).
-
-    The search's 128 grid is not the video's 512 (RenderSettings().grid): with a 1-2 km patch a
-    128 grid has 8-16 m cells, and a search can pick parameters that suit that coarse sea only."""
-    import dataclasses
-
-    v = VARIANTS[variant] if isinstance(variant, str) else variant
-    if grid is None or int(grid) == v.grid:
-        return v
-    return dataclasses.replace(v, name=f"{v.name}@g{int(grid)}", grid=int(grid))
 
 
 @dataclass(frozen=True)

@@ -177,6 +177,9 @@ def _cuckoo_pipelined(starts=None, **kw):
 
 
 #: name -> factory(starts=None, **options)
+#: The default search (chosen by bench/fit.py); search.py and the CLI read it from here.
+DEFAULT_OPTIMIZER = "de"
+
 OPTIMIZERS: dict[str, Callable[..., object]] = {
     "cmaes": lambda starts=None, **kw: CMAES(starts=starts, **kw),
     "de": lambda starts=None, **kw: JADE(starts=starts, **kw),

@@ -31,7 +31,7 @@ __all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFA
 
 #: Chosen by measurement (bench/fit.py, docs/FIT.md): JADE reached the lowest full energy in
 #: 60 s on most benchmark scenes, once the energy penalised cameras that leave water uncovered.
-DEFAULT_OPTIMIZER = "de"
+from .optimizers import DEFAULT_OPTIMIZER  # noqa: E402 (re-exported)
 _GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
 #: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
 _AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
