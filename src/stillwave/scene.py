@@ -224,6 +224,12 @@ class Scene:
         """A finished fit: its summary and the parameters it wrote."""
         return bool(self.meta.get("fit")) and bool(self.params())
 
+    def clear_fit(self) -> None:
+        """Forget the previous fit's summary (a new fit has started: until it finishes the scene
+        has no finished fit, so ``animate --resume`` does not keep an interrupted re-fit)."""
+        if self.meta.pop("fit", None) is not None:
+            self.save()
+
     def set_fit(self, summary: dict[str, Any], **provenance: Any) -> None:
         """Record a finished fit: its summary, its files (log, plot, best render) and provenance."""
         self.meta["fit"] = {**summary, "files": {"log": FIT_LOG_FILE, "plot": FIT_PLOT_FILE, "best": FIT_BEST_FILE}}

@@ -66,10 +66,15 @@ def test_resume_without_state(scene_dir):
 
 
 def test_interrupted_fit_keeps_best(scene_dir, tmp_path, capsys):
+    # a finished fit first: an interrupted re-fit must not leave the scene looking finished
+    assert main(["fit", str(scene_dir), "--max-evals", "2", "--quiet"]) == 0
+    assert Scene.open(scene_dir).fit_done()
+    capsys.readouterr()
     env = dict(os.environ)
     cmd = [sys.executable, "-m", "stillwave", "fit", str(scene_dir), "--budget-seconds", "120", "--quiet"]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     state = scene_dir / "fit_state.json"
+    state.unlink()  # the finished fit's: wait for the new fit's own
     t0 = time.time()
     while not state.is_file() and time.time() - t0 < 90:
         time.sleep(0.5)
@@ -82,6 +87,7 @@ def test_interrupted_fit_keeps_best(scene_dir, tmp_path, capsys):
     p = Scene.open(scene_dir).params()[0]
     assert p == Params.from_dict(st["best"])
     assert b"--resume" in err
+    assert not Scene.open(scene_dir).fit_done()  # the previous fit's summary is gone (review B5)
     # the saved energy is the saved parameters' (a bound that can fail, issue 18): the search's
     # energy of st["best"], no worse than the start's (Params(), which the search evaluates first)
     assert st["variant"] == "cheap"  # two seconds into a 120 s fit: the refinement has not begun

@@ -520,16 +520,19 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
                                 horizon_weight=problem.horizon_weight, camera=problem.camera)
         best_cmp = start_views + fprob.prior(start)
         deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
-        for k, (_, _, cand) in enumerate(ranked.distinct_best(config.rescore_top)):
-            if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
-                break
-            ts = time.perf_counter()
-            terms = final([cand], solve=False)
-            cmp = _view_energy(views, final, cand, terms) + fprob.prior(cand)
-            t_full = time.perf_counter() - ts
-            if cmp < best_cmp:
-                best_cmp = cmp
-                chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
+        try:
+            for k, (_, _, cand) in enumerate(ranked.distinct_best(config.rescore_top)):
+                if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
+                    break
+                ts = time.perf_counter()
+                terms = final([cand], solve=False)
+                cmp = _view_energy(views, final, cand, terms) + fprob.prior(cand)
+                t_full = time.perf_counter() - ts
+                if cmp < best_cmp:
+                    best_cmp = cmp
+                    chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
+        except KeyboardInterrupt:  # Ctrl-C in the final decision: the search's best is saved as interrupted
+            interrupted = True
     elif final is None:
         t = cheap([chosen])
         e, d, h = float(t.energy[0]), float(t.dists[0]), float(t.hist[0])

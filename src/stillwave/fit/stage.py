@@ -288,17 +288,20 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
 
     main_thread = threading.current_thread() is threading.main_thread()
     old = signal.signal(signal.SIGTERM, _sigterm) if main_thread and hasattr(signal, "SIGTERM") else None
+    scene.clear_fit()  # until this fit finishes, the scene has no finished fit (an interrupted one is not)
     try:
         res = estimate_params(images, config, start=start, backbone=backbone, on_iteration=on_iteration,
                               on_best=on_best, evals_offset=evals0, seconds_offset=secs0, energies=(cheap, full),
                               t_start=t_start)
+    except KeyboardInterrupt:  # outside the search's own handling (its set-up, the final decision)
+        res = None
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
         log.close()
         if bar is not None:
             bar.close()
-    if res.interrupted:
+    if res is None or res.interrupted:
         if math.isfinite(best_now["energy"]):
             save_state()
         raise FitInterrupted(root, best_now["energy"], best_now["variant"])
