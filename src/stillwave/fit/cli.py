@@ -9,13 +9,14 @@ import sys
 from ..errors import InputError
 from ..params import load_params_file
 from .optimizers import OPTIMIZERS
-from .energy import DETAIL_WEIGHT, VARIANTS
+from .variants import DETAIL_WEIGHT, VARIANTS
+from .priors import CAMERA_PRIOR_WEIGHT
 
 __all__ = ["register", "run_fit", "run_energy"]
 
 
 def register(sub) -> None:
-    from .search import DEFAULT_OPTIMIZER
+    from .optimizers import DEFAULT_OPTIMIZER
 
     p = sub.add_parser(
         "fit",
@@ -52,6 +53,15 @@ def register(sub) -> None:
     p.add_argument("--grid", type=int, default=None, help="FFT grid of every energy of the fit (default: the energies' 128)")
     p.add_argument("--detail-weight", type=float, default=DETAIL_WEIGHT,
                    help=f"weight of the energy's detail term (default {DETAIL_WEIGHT}; 0: the paper's energy)")
+    p.add_argument("--camera-prior", type=float, default=0.0, metavar="W",
+                   help=f"weight of the soft camera prior (default 0: off; {CAMERA_PRIOR_WEIGHT} was measured): vertical fov of "
+                        "ordinary lenses (40-60 deg landscape, 40-70 portrait, or the EXIF lens's +-5), height 15-75 "
+                        "and pitch 65-105 as in the paper's published sets; quadratic outside")
+    p.add_argument("--no-exif", action="store_true", help="ignore the photo's EXIF focal length in the camera prior")
+    p.add_argument("--final-views", type=int, default=1, metavar="N",
+                   help="the final decision averages the full energy over N times of the wave loop (default 1)")
+    p.add_argument("--final-grid", type=int, default=None, metavar="N",
+                   help="FFT grid of the final decision (default: the fit's; 512: the video's, the sea shown)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=run_fit)
 
@@ -111,17 +121,35 @@ def run_energy(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_cli_process() -> bool:
+    """True when this process is the `stillwave` command (``python -m stillwave`` or the console
+    script), not a program that calls the CLI's ``main`` (a test runner, a notebook), whose age says
+    nothing about this fit."""
+    from pathlib import Path
+
+    spec = getattr(sys.modules.get("__main__"), "__spec__", None)
+    if getattr(spec, "name", None) in ("stillwave.__main__", "stillwave"):
+        return True
+    return Path(sys.argv[0] if sys.argv else "").name == "stillwave"
+
+
 def run_fit(args: argparse.Namespace) -> int:
-    from .stage import FitInterrupted, FitSettings, fit_scene
+    import time
+
+    from .stage import FitInterrupted, FitSettings, fit_scene, process_age
+
+    # the budget covers the interpreter's start and imports when the fit is what this process is for
+    t_start = time.perf_counter() - (process_age() if _is_cli_process() else 0.0)
 
     settings = FitSettings(
         optimizer=args.optimizer, budget_seconds=args.budget_seconds, max_evals=args.max_evals, seed=args.seed,
         resume=args.resume, energy=args.energy, refine=None if args.refine == "none" else args.refine,
         refine_share=args.refine_share, colors=args.colors, backbone=args.backbone, vgg16=args.vgg16,
         ranges=args.ranges, horizon_prior=args.horizon_prior, grid=args.grid, detail_weight=args.detail_weight,
+        camera_prior=args.camera_prior, exif=not args.no_exif, final_views=args.final_views, final_grid=args.final_grid,
     )
     try:
-        out = fit_scene(args.dir, settings, progress=not args.quiet)
+        out = fit_scene(args.dir, settings, progress=not args.quiet, t_start=t_start)
     except FitInterrupted as e:
         print(f"stillwave fit: {e}", file=sys.stderr)
         return 130

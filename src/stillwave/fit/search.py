@@ -23,14 +23,15 @@ from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
 from .energy import DEFAULT_RIDGE, DETAIL_WEIGHT, Energy, energy_variant
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import OPTIMIZERS, make_optimizer
-from .priors import HORIZON_WEIGHT, SEARCH_RANGES, clip_to_ranges, horizon_penalty, open_water_top
+from .priors import (HORIZON_WEIGHT, SEARCH_RANGES, CameraPrior, clip_to_ranges, horizon_penalty,
+                     open_water_top)
 
 __all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts",
            "make_energy"]
 
 #: Chosen by measurement (bench/fit.py, docs/FIT.md): JADE reached the lowest full energy in
 #: 60 s on most benchmark scenes, once the energy penalised cameras that leave water uncovered.
-DEFAULT_OPTIMIZER = "de"
+from .optimizers import DEFAULT_OPTIMIZER  # noqa: E402 (re-exported)
 _GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
 #: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
 _AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
@@ -71,6 +72,18 @@ class FitConfig:
     horizon_weight: float = 0.0
     #: weight of the energy's detail term (energy.detail_term) in every energy of the fit
     detail_weight: float = DETAIL_WEIGHT
+    #: weight of the soft camera prior (priors.CameraPrior: fov of ordinary lenses, or the EXIF
+    #: lens's; height and pitch of the paper's sets), in every comparison of the fit; 0: off (the
+    #: default: measured on the authors' scenes it did not pay for what it costs the synthetic suite,
+    #: docs/FIT.md fourth session); priors.CAMERA_PRIOR_WEIGHT (0.05) is the measured weight
+    camera_prior: float = 0.0
+    #: the photo's vertical fov from its EXIF 35-mm equivalent (priors.exif_vfov), the fov prior's centre
+    exif_fov: float | None = None
+    #: the final decision averages the full energy over this many views of the sea: the loop's
+    #: times k T / n (k = 0 .. n-1) of the search's wave seed; 1: the search's view alone
+    final_views: int = 1
+    #: FFT grid of the final decision's views (None: the fit's; 512: the video's, so the sea shown)
+    final_grid: int | None = None
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -79,6 +92,10 @@ class FitConfig:
             raise ValueError(f"colors must be solve or search, got {self.colors!r}")
         if isinstance(self.ranges, str) and self.ranges not in SEARCH_RANGES:
             raise ValueError(f"unknown ranges {self.ranges!r}; choose from {', '.join(SEARCH_RANGES)}")
+        if not (isinstance(self.final_views, int) and self.final_views >= 1):
+            raise ValueError(f"final_views must be an integer >= 1, got {self.final_views!r}")
+        if not self.camera_prior >= 0:
+            raise ValueError(f"camera_prior must be >= 0, got {self.camera_prior!r}")
 
     @property
     def box(self) -> dict:
@@ -114,7 +131,8 @@ class GeometryProblem:
     """A :class:`~stillwave.fit.evaluator.Problem` over unit vectors of the geometry (or all 22)."""
 
     def __init__(self, energy: Energy, base: Params, colors: str = "solve", keep: int = 64, ranges: dict | None = None,
-                 horizon_top: float | None = None, horizon_weight: float = HORIZON_WEIGHT):
+                 horizon_top: float | None = None, horizon_weight: float = HORIZON_WEIGHT,
+                 camera: CameraPrior | None = None):
         from ..params import SPEC_BY_NAME
 
         self.energy = energy
@@ -127,13 +145,15 @@ class GeometryProblem:
             self._hi[i] = (min(b, spec.hi) - spec.lo) / (spec.hi - spec.lo)
         self.horizon_top = horizon_top
         self.horizon_weight = horizon_weight
+        self.camera = camera
         self.base = base
         self.colors = colors
         # with solved colours, one more coordinate: log10 of the solve's ridge weight, in [-2, 0.5]
         self.dim = len(GEOMETRY_NAMES) + 1 if colors == "solve" else len(PARAM_NAMES)
         self._base_u = base.to_unit()
         self.keep = keep
-        self.best: list[tuple[float, np.ndarray, Params]] = []  # sorted (energy, x, params)
+        self.best: list[tuple[float, np.ndarray, Params]] = []  # sorted (energy + prior, x, params)
+        self._raw: dict[int, float] = {}  # id(params) of the kept sets -> the energy without the prior
 
     def to_params(self, x: np.ndarray) -> Params:
         if self.colors == "search":
@@ -155,8 +175,10 @@ class GeometryProblem:
         return np.concatenate([g, [r]])
 
     def prior(self, p: Params) -> float:
-        """The penalties added to the energy: uncovered water, and the horizon prior when on."""
-        return COVERAGE_PENALTY * (1.0 - self.energy.coverage(p)) + horizon_penalty(p, self.horizon_top, self.horizon_weight)
+        """The penalties added to the energy: uncovered water, the camera prior and the horizon prior when on."""
+        cam = 0.0 if self.camera is None else self.camera.penalty(p)
+        return (COVERAGE_PENALTY * (1.0 - self.energy.coverage(p)) + cam
+                + horizon_penalty(p, self.horizon_top, self.horizon_weight))
 
     def render(self, x: np.ndarray):
         ps = [self.to_params(xi) for xi in x]
@@ -168,16 +190,23 @@ class GeometryProblem:
 
     def score(self, rendered) -> np.ndarray:
         frames, ps, x = rendered
-        e = self.energy.score(frames).energy
+        raw = self.energy.score(frames).energy
         # a camera whose horizon cuts through the water leaves part of it as the untouched
         # photo, which would score as a perfect match there: penalise the uncovered share
-        e = e + np.array([self.prior(p) for p in ps])
-        for ei, xi, pi in zip(e, x, ps):
+        e = raw + np.array([self.prior(p) for p in ps])
+        for ei, ri, xi, pi in zip(e, raw, x, ps):
             if len(self.best) < self.keep or ei < self.best[-1][0]:
                 self.best.append((float(ei), xi.copy(), pi))
+                self._raw[id(pi)] = float(ri)
                 self.best.sort(key=lambda t: t[0])
+                for gone in self.best[self.keep :]:
+                    self._raw.pop(id(gone[2]), None)
                 del self.best[self.keep :]
         return e
+
+    def raw_energy(self, cand: tuple[float, np.ndarray, Params]) -> float:
+        """The energy of a kept candidate without the penalties (what `stillwave energy` prints)."""
+        return self._raw.get(id(cand[2]), cand[0])
 
     def evaluate(self, x: np.ndarray, chunk: int = 4) -> np.ndarray:
         """score(render(x)), rendering chunk i + 1 in a worker thread while chunk i is scored."""
@@ -278,7 +307,8 @@ def estimate_params(
 
     ``start``: the initial parameter set (default: the defaults); it is always one start.
     ``extra_starts``: more starting sets (e.g. the best of an interrupted fit, for --resume).
-    ``on_best(params, energy)``: called when the search improves (the energy of the current phase:
+    ``on_best(params, energy)``: called when the search improves (the energy, without the priors' penalties,
+    of the current phase:
     the search's variant, then the refinement's, named in the iteration log's ``energy``).
     ``t_start``: ``time.perf_counter()`` when the budget started (default: now), so a caller's
     loading and set-up count against ``budget_seconds``.
@@ -325,8 +355,37 @@ def make_energy(images, variant: str, config: FitConfig, backbone) -> Energy:
 
 
 def _horizon(images, config: FitConfig) -> dict:
+    """The priors of the problem: the horizon's (open water) and the camera's."""
     top = open_water_top(images.mask) if config.horizon_weight > 0 else None
-    return {"horizon_top": top, "horizon_weight": config.horizon_weight}
+    return {"horizon_top": top, "horizon_weight": config.horizon_weight, "camera": camera_prior(images, config)}
+
+
+def camera_prior(images, config: FitConfig) -> CameraPrior | None:
+    """The config's camera prior for the photo of ``images`` (None when its weight is 0)."""
+    if config.camera_prior <= 0:
+        return None
+    h, w = images.mask.shape[:2]
+    return CameraPrior.for_photo(w, h, config.exif_fov, weight=config.camera_prior)
+
+
+def final_view_energies(images, config: FitConfig, final: Energy | None, backbone) -> list[Energy]:
+    """The energies the final decision averages: ``final`` itself (when the views use the fit's
+    grid) and the other views, the loop's times k T / n at the search's wave seed."""
+    from ..render import RenderSettings
+    from .energy import SEARCH_SEED
+
+    if final is None:
+        return []
+    n, grid = config.final_views, config.final_grid
+    if n == 1 and grid is None:
+        return [final]
+    period = RenderSettings().loop_seconds
+    v = energy_variant(config.final_variant or "full", grid if grid is not None else config.grid)
+    out = [] if grid is not None else [final]
+    for k in range(0 if grid is not None else 1, n):
+        out.append(Energy(images, v, backbone=backbone, detail=config.detail_weight, seed=SEARCH_SEED,
+                          time=k * period / n))
+    return out
 
 
 def _refines(config: FitConfig) -> bool:
@@ -339,9 +398,12 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     # time for the final decision: rescore the top candidates with the full energy
     reserve = 0.0
     start_final = None
+    views = final_view_energies(images, config, final, final.backbone) if final is not None else []
     if final is not None:
         ts = time.perf_counter()
         start_final = final([start], solve=False)
+        t_one = time.perf_counter() - ts
+        start_views = _view_energy(views, final, start, start_final)
         t_full = time.perf_counter() - ts
         # the final decision rescores as many candidates as time allows, at least one
         reserve = max(3 * t_full, config.rescore_share * (config.budget_seconds or 0.0))
@@ -384,7 +446,7 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         best = current[0].best
         if best and best[0][0] < last_reported[0] and on_best:
             last_reported[0] = best[0][0]
-            on_best(best[0][2], best[0][0])
+            on_best(best[0][2], current[0].raw_energy(best[0]))
 
     ev.on_iteration = iteration
     x_start = np.atleast_2d([problem.to_unit(p) for p in [start, *extra_starts]])
@@ -439,7 +501,8 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     refined = None
     if refine is not None and not interrupted and problem.best:
         refined, interrupted = _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration,
-                                       None if search_seconds is None else ev.max_seconds + refine_seconds, refine_evals)
+                                       None if search_seconds is None else ev.max_seconds + refine_seconds, refine_evals,
+                                       per_eval=t_one if final is not None else None)
     search_time = time.perf_counter() - t0
 
     best_cheap = problem.best[0] if problem.best else (math.inf, None, start)
@@ -454,19 +517,22 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         # candidates are compared with the coverage penalty (see GeometryProblem.score); the
         # energy reported is the metric's own
         fprob = GeometryProblem(final, start, config.colors, horizon_top=problem.horizon_top,
-                                horizon_weight=problem.horizon_weight)
-        best_cmp = e + fprob.prior(start)
+                                horizon_weight=problem.horizon_weight, camera=problem.camera)
+        best_cmp = start_views + fprob.prior(start)
         deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
-        for k, (_, _, cand) in enumerate(ranked.distinct_best(config.rescore_top)):
-            if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
-                break
-            ts = time.perf_counter()
-            terms = final([cand], solve=False)
-            t_full = time.perf_counter() - ts
-            cmp = float(terms.energy[0]) + fprob.prior(cand)
-            if cmp < best_cmp:
-                best_cmp = cmp
-                chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
+        try:
+            for k, (_, _, cand) in enumerate(ranked.distinct_best(config.rescore_top)):
+                if k > 0 and deadline is not None and time.perf_counter() + t_full > deadline:
+                    break
+                ts = time.perf_counter()
+                terms = final([cand], solve=False)
+                cmp = _view_energy(views, final, cand, terms) + fprob.prior(cand)
+                t_full = time.perf_counter() - ts
+                if cmp < best_cmp:
+                    best_cmp = cmp
+                    chosen, e, d, h = cand, float(terms.energy[0]), float(terms.dists[0]), float(terms.hist[0])
+        except KeyboardInterrupt:  # Ctrl-C in the final decision: the search's best is saved as interrupted
+            interrupted = True
     elif final is None:
         t = cheap([chosen])
         e, d, h = float(t.energy[0]), float(t.dists[0]), float(t.hist[0])
@@ -490,17 +556,30 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
     )
 
 
-def _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration, max_seconds, max_evals):
+def _view_energy(views: list[Energy], final: Energy, p: Params, final_terms) -> float:
+    """The mean energy of ``p`` over the final decision's views (``final_terms``: its ``final`` terms)."""
+    es = [float(final_terms.energy[0]) if v is final else float(v([p], solve=False).energy[0]) for v in views]
+    return float(np.mean(es)) if es else float(final_terms.energy[0])
+
+
+def _refine(config, problem, refine, ev, rng, start, current, last_reported, iteration, max_seconds, max_evals,
+            per_eval=None):
     """The search's last phase: JADE on the refine energy, seeded with the best distinct candidates
-    of the cheap search (they are rescored first). Returns (refine problem, interrupted)."""
+    of the cheap search (they are rescored first). Returns (refine problem, interrupted).
+    ``per_eval``: seconds one refine evaluation is expected to take (the start's full energy, measured
+    at set-up), so that the refinement's first batch (its population) is not begun when it would run
+    past the budget: a new Evaluator knows no rate yet (a 60-s fit on a CPU without native bf16 ran
+    its 12 seeds for 33 s past its time)."""
     from .optimizers import JADE
 
     rp = GeometryProblem(refine, start, config.colors, ranges=problem_box(problem), horizon_top=problem.horizon_top,
-                         horizon_weight=problem.horizon_weight)
+                         horizon_weight=problem.horizon_weight, camera=problem.camera)
     rp.evals = 0
     seeds = np.array([c[1] for c in problem.distinct_best(config.refine_pop, min_dist=0.02)])
     rev = Evaluator(rp, max_evals=max_evals, max_seconds=max_seconds, evals_offset=ev.evals, seconds_offset=ev.seconds)
     rev.iteration = ev.iteration
+    if per_eval is not None and max_seconds is not None:
+        rev._per_eval = float(per_eval)
     rev.extra = {"energy": refine.variant.name}
     current[0] = rp
     last_reported[0] = math.inf

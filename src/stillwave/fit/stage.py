@@ -63,6 +63,15 @@ class FitSettings:
     """FFT grid of every energy of the fit (None: the energy variants' own, 128)"""
     detail_weight: float = DETAIL_WEIGHT
     """weight of the energy's detail term (stillwave.fit.energy.detail_term; 0: the paper's energy)"""
+    camera_prior: float = 0.0
+    """weight of the soft camera prior (stillwave.fit.priors.CameraPrior; 0: off, the default;
+    CAMERA_PRIOR_WEIGHT = 0.05 is the weight measured in docs/FIT.md)"""
+    exif: bool = True
+    """centre the fov prior on the photo's EXIF 35-mm-equivalent focal length when it has one"""
+    final_views: int = 1
+    """views of the sea (times of the loop) the final decision averages (1: the search's alone)"""
+    final_grid: int | None = None
+    """FFT grid of the final decision's views (None: the fit's; 512: the video's)"""
 
 
 @dataclass(frozen=True)
@@ -154,22 +163,63 @@ def read_log(path: Path) -> list[dict]:
     return out
 
 
+def photo_exif_fov(scene: Scene) -> float | None:
+    """The vertical fov (deg) from the EXIF of the scene's photo (kept byte for byte when it is an
+    upright JPEG), else of the file the scene was made from, when it still exists; else None."""
+    from .priors import exif_vfov
+
+    meta = scene.meta.get("photo") or {}
+    w, h = meta.get("width"), meta.get("height")
+    if not (w and h):
+        h, w = scene.photo().shape[:2]
+    for p in (scene.path("photo"), meta.get("source")):
+        if p and Path(p).is_file():
+            fov = exif_vfov(p, size=(w, h))
+            if fov is not None:
+                return fov
+    return None
+
+
 def _sigterm(signum, frame):  # pragma: no cover - exercised by the kill test in a subprocess
     raise KeyboardInterrupt
 
 
-def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), *, progress: bool = False) -> FitOutput:
+#: Seconds kept from the budget for what follows the search: fit.png (matplotlib), best.png (a full
+#: render), scene.json and the interpreter's exit took 3.3-3.7 s after 60-s fits on this 2-core
+#: machine (bench: docs/FIT.md, fourth session); at most FINISH_SHARE of the budget.
+FINISH_SECONDS = 4.5
+FINISH_SHARE = 0.1
+
+
+def process_age() -> float:
+    """Seconds since this process started (Linux: /proc), or 0 where that cannot be read. The CLI's
+    fit starts its budget then, so that the interpreter's start and the imports (torch, numba: about
+    10 s on a busy 2-core machine) count against --budget-seconds, as a user's wall clock does."""
+    try:
+        with open("/proc/self/stat", encoding="ascii") as f:
+            start_ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime", encoding="ascii") as f:
+            uptime = float(f.read().split()[0])
+        age = uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+    return age if 0.0 <= age < 86400.0 else 0.0
+
+
+def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), *, progress: bool = False,
+              t_start: float | None = None) -> FitOutput:
     """Search the scene's render parameters and write them (and the fit's files) into it.
 
     ``progress``: a tqdm bar on stderr. Ctrl-C or SIGTERM (while this runs in the main thread)
     stops the search: the best so far is saved and FitInterrupted raised (resume with
-    ``FitSettings(resume=True)``)."""
+    ``FitSettings(resume=True)``). ``t_start``: ``time.perf_counter()`` when the budget began (default:
+    now; the CLI passes its process's start)."""
     from ..io import atomic_write_text
     from .dists import load_backbone
     from .report import save_best_png, save_fit_png
-    from .search import FitConfig, estimate_params, make_energy
+    from .search import FitConfig, camera_prior, estimate_params, make_energy
 
-    t_start = time.perf_counter()
+    t_start = time.perf_counter() if t_start is None else float(t_start)
     scene = as_scene(scene)
     images = scene_images(scene)
     if settings.budget_seconds is not None and settings.budget_seconds <= 0:
@@ -188,11 +238,16 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
             raise InputError(f"{state_path} is damaged ({e}); run without --resume") from None
         start, evals0, secs0 = best, int(st.get("evals", 0)), float(st.get("seconds", 0.0))
     optimizer = settings.optimizer
-    config = FitConfig(optimizer=optimizer, budget_seconds=settings.budget_seconds, max_evals=settings.max_evals,
+    budget = settings.budget_seconds
+    if budget is not None:  # what comes after the search (fit.png, best.png, scene.json, exit) is in the budget too
+        budget = budget - min(FINISH_SECONDS, FINISH_SHARE * budget)
+    config = FitConfig(optimizer=optimizer, budget_seconds=budget, max_evals=settings.max_evals,
                        seed=settings.seed + (evals0 if settings.resume else 0), variant=settings.energy,
                        colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share,
                        ranges=settings.ranges, horizon_weight=settings.horizon_prior, grid=settings.grid,
-                       detail_weight=settings.detail_weight)
+                       detail_weight=settings.detail_weight, camera_prior=settings.camera_prior,
+                       exif_fov=photo_exif_fov(scene) if settings.exif and settings.camera_prior > 0 else None,
+                       final_views=settings.final_views, final_grid=settings.final_grid)
     backbone = load_backbone(settings.backbone, vgg16_path=settings.vgg16)
     cheap = make_energy(images, config.variant, config, backbone)
     full = make_energy(images, "full", config, backbone)
@@ -233,23 +288,27 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
 
     main_thread = threading.current_thread() is threading.main_thread()
     old = signal.signal(signal.SIGTERM, _sigterm) if main_thread and hasattr(signal, "SIGTERM") else None
+    scene.clear_fit()  # until this fit finishes, the scene has no finished fit (an interrupted one is not)
     try:
         res = estimate_params(images, config, start=start, backbone=backbone, on_iteration=on_iteration,
                               on_best=on_best, evals_offset=evals0, seconds_offset=secs0, energies=(cheap, full),
                               t_start=t_start)
+    except KeyboardInterrupt:  # outside the search's own handling (its set-up, the final decision)
+        res = None
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
         log.close()
         if bar is not None:
             bar.close()
-    if res.interrupted:
+    if res is None or res.interrupted:
         if math.isfinite(best_now["energy"]):
             save_state()
         raise FitInterrupted(root, best_now["energy"], best_now["variant"])
     best_now.update(params=res.params, energy=res.energy, evals=res.evals, seconds=res.seconds,
                     variant=res.final_variant or config.variant)
     save_state(final=True)
+    cam = camera_prior(images, config)
     history = read_log(scene.file(FIT_LOG_FILE))
     save_fit_png(scene.file(FIT_PLOT_FILE), history, title=f"{optimizer}, energy {config.variant}")
     save_best_png(scene.file(FIT_BEST_FILE), full, res.params)
@@ -262,6 +321,8 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
         "metric": res.metric, "backbone": backbone.name,
         "evals": res.evals, "seconds": round(res.seconds, 2), "seed": settings.seed, "colors": settings.colors,
         "terminated": res.terminated, "resumed": bool(settings.resume),
+        "camera_prior": None if cam is None else cam.describe(),
+        "final_views": config.final_views, "final_grid": config.final_grid,
     }, optimizer=optimizer, seed=settings.seed, budget_seconds=settings.budget_seconds, metric=res.metric)
     files = tuple(scene.file(n) for n in (FIT_LOG_FILE, FIT_STATE_FILE, FIT_PLOT_FILE, FIT_BEST_FILE))
     return FitOutput(params=res.params, energy=res.energy, dists=res.dists, hist=res.hist, metric=res.metric,
