@@ -78,3 +78,11 @@ def test_api_doc_settings_table_lists_every_field():
     for name in ("SegmentSettings", "ReflectSettings", "FitSettings", "VideoSettings", "StillSettings",
                  "ViewerSettings", "AnimateSettings", "TimelapseSettings"):
         assert name in seen, f"{name} is missing from docs/API.md's settings table"
+
+
+def test_building_the_cli_does_not_import_torch():
+    """`stillwave --help` and every one-line refusal must not wait seconds for torch (review R4b)."""
+    code = ("import sys; from stillwave.cli import build_parser; build_parser(); "
+            "assert 'torch' not in sys.modules, 'torch imported by the CLI parser'")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

@@ -9,7 +9,7 @@ __all__ = ["register", "run"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from .infer import InferSettings
+    from .settings import InferSettings
 
     p = subparsers.add_parser(
         "reflect",

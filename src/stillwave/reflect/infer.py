@@ -21,6 +21,7 @@ from .. import tiling
 from ..errors import NoWaterError
 from ..masks import WATER_THRESHOLD
 from .net import ReflectionUNet, fuse_batchnorm, water_mean
+from .settings import OVERLAP, PATCH, InferSettings  # noqa: F401 (re-exported)
 
 __all__ = [
     "PATCH",
@@ -34,10 +35,6 @@ __all__ = [
     "headroom",
 ]
 
-#: Patch side of the network's training data (paper §3).
-PATCH = 224
-#: Overlap between neighbouring patches in each dimension (paper §3).
-OVERLAP = 0.8
 #: Headroom of the colour-normalised network's texture (:func:`headroom`): the brightest
 #: water (this percentile of each pixel's largest channel) is scaled to at most HEADROOM_LEVEL,
 #: and above KNEE a pixel's channels are compressed together towards TOP (never reached).
@@ -45,29 +42,6 @@ HEADROOM_PERCENTILE = 99.5
 HEADROOM_LEVEL = 0.9
 KNEE = 0.85
 TOP = 250.0 / 255.0
-
-
-@dataclass(frozen=True)
-class InferSettings:
-    """How a whole photo is turned into a reflection texture."""
-
-    work_size: int = 1024
-    """longest side (pixels) at which patches are predicted; 0 = the photo's own resolution"""
-    overlap: float = OVERLAP
-    """overlap of neighbouring patches, fraction of the patch side (paper: 0.8)"""
-    sigma: float = 0.25
-    """standard deviation of the Gaussian blending weight, fraction of the patch side"""
-    batch: int = 8
-    """patches per network call (bounds memory)"""
-    inpaint_radius: int = 5
-    """Telea neighbourhood radius in working-resolution pixels"""
-    inpaint_size: int = 1024
-    """longest side above which large non-water regions are inpainted coarse-to-fine (speed)"""
-    balance: float = 0.0
-    """plain network (``norm_ref`` 0) only: > 0 scales the input per channel so that its water's
-    mean colour is this grey level, and multiplies the prediction back by the same per-channel
-    factors (a per-channel gain of the input cannot be told apart from the water colour, so the
-    network is shown a balanced water and the photo's colours come back); 0 = the photo as is"""
 
 
 def patch_origins(length: int, patch: int = PATCH, overlap: float = OVERLAP) -> list[int]:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..scene import REFLECTION_FILE, Scene, as_scene
-from .infer import InferSettings
+from .settings import InferSettings
 
 __all__ = ["ReflectSettings", "ReflectOutput", "reflect_scene"]
 

@@ -1,0 +1,37 @@
+"""The reflection stage's inference settings and patch geometry, free of torch (so that the
+`reflect` command's defaults can be shown without loading the network's libraries);
+`stillwave.reflect.infer` re-exports them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["PATCH", "OVERLAP", "InferSettings"]
+
+#: Patch side of the network's training data (paper §3).
+PATCH = 224
+#: Overlap between neighbouring patches in each dimension (paper §3).
+OVERLAP = 0.8
+
+
+@dataclass(frozen=True)
+class InferSettings:
+    """How a whole photo is turned into a reflection texture."""
+
+    work_size: int = 1024
+    """longest side (pixels) at which patches are predicted; 0 = the photo's own resolution"""
+    overlap: float = OVERLAP
+    """overlap of neighbouring patches, fraction of the patch side (paper: 0.8)"""
+    sigma: float = 0.25
+    """standard deviation of the Gaussian blending weight, fraction of the patch side"""
+    batch: int = 8
+    """patches per network call (bounds memory)"""
+    inpaint_radius: int = 5
+    """Telea neighbourhood radius in working-resolution pixels"""
+    inpaint_size: int = 1024
+    """longest side above which large non-water regions are inpainted coarse-to-fine (speed)"""
+    balance: float = 0.0
+    """plain network (``norm_ref`` 0) only: > 0 scales the input per channel so that its water's
+    mean colour is this grey level, and multiplies the prediction back by the same per-channel
+    factors (a per-channel gain of the input cannot be told apart from the water colour, so the
+    network is shown a balanced water and the photo's colours come back); 0 = the photo as is"""
