@@ -50,12 +50,12 @@ def _check_loop(frames, mask):
     wrap = d(frames[-1], frames[0], water)
     half = d(frames[0], frames[len(frames) // 2], water)
     assert half > 1.0 and min(steps) > 0.25, (half, steps)  # the water moves, and in every frame
-    # the step from the last frame back to the first is an ordinary step, not a jump. (At 10 fps
-    # the ordinary steps of a rough fitted sea vary 4x within one loop (5-22 levels, seen with the
-    # MOSAIC mask's fit), so the seam is compared with the largest of them, not the median; a loop
-    # that does not close jumps by about the distance of two unrelated frames, `half`.)
+    # the step from the last frame back to the first is no larger than the ordinary steps. At 10 fps
+    # the rough sea fitted to this photo with the MOSAIC mask decorrelates within one frame (steps
+    # 5-22 levels, frames half a loop apart 17), so neither the median step nor "half a loop" is a
+    # yardstick here; the seam itself is tested exactly in tests/render/test_physics.py
+    # (test_time_loop_is_exact) and after encoding in tests/render/test_video.py.
     assert wrap <= 1.25 * max(steps), (wrap, steps)
-    assert wrap < half, (wrap, half)
     for f in frames[1:]:
         assert d(f, frames[0], land) < 1.0  # the land stays (up to the codec's noise)
 
