@@ -169,8 +169,12 @@ def test_refinement_does_not_start_a_batch_past_the_budget(synth, backbone, monk
         seen["per_eval"] = k.get("per_eval")
         return real(*a, **k)
 
-    monkeypatch.setattr(search, "_refine", spy)
     images = synth[0]
+    # first a short fit of the same shape, unbudgeted: a fresh checkout compiles its numba kernels
+    # here (25 s in CI's clean clone), which no budget bounds and this test is not about
+    search.estimate_params(images, FitConfig(max_evals=24, variant="tiny", refine_variant="cheap",
+                                             final_variant="cheap", screen=8), backbone=backbone)
+    monkeypatch.setattr(search, "_refine", spy)
     cfg = FitConfig(budget_seconds=12.0, variant="tiny", refine_variant="cheap", final_variant="cheap", screen=8)
     r = search.estimate_params(images, cfg, backbone=backbone)
     assert seen["per_eval"] is not None and seen["per_eval"] > 0
