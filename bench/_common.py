@@ -93,6 +93,23 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def crop_resize(src: Path, size: tuple[int, int], out: Path) -> None:
+    """The image ``src`` centre-cropped to the aspect of ``size``, resized to it, saved as ``out``
+    (JPEG quality 92): the benches' input photos."""
+    from PIL import Image
+
+    im = Image.open(src).convert("RGB")
+    w, h = im.size
+    aspect = size[0] / size[1]
+    if w / h > aspect:
+        nw = int(h * aspect)
+        im = im.crop(((w - nw) // 2, 0, (w - nw) // 2 + nw, h))
+    elif w / h < aspect:
+        nh = int(w / aspect)
+        im = im.crop((0, (h - nh) // 2, w, (h - nh) // 2 + nh))
+    im.resize(size, Image.LANCZOS).save(out, quality=92)
+
+
 def emit(result: dict, name: str) -> None:
     out = REPO / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)

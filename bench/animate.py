@@ -23,22 +23,14 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread  # noqa: E402
+from _common import crop_resize, MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread  # noqa: E402
 
 
 def make_photo(path: Path) -> str:
-    from PIL import Image
-
     src = SHARED / "photos" / "lomiri-Bridge_by_Sander_Klootwijk.jpg"
     if not src.is_file():
         src = REPO / "src" / "stillwave" / "examples" / "lake.jpg"
-    im = Image.open(src).convert("RGB")
-    w, h = im.size
-    # centre-crop to 4:3, then resize to 4032x3024
-    if w / h > 4 / 3:
-        nw = int(h * 4 / 3)
-        im = im.crop(((w - nw) // 2, 0, (w - nw) // 2 + nw, h))
-    im.resize((4032, 3024), Image.LANCZOS).save(path, quality=92)
+    crop_resize(src, (4032, 3024), path)
     return src.name
 
 

@@ -31,26 +31,16 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread  # noqa: E402
+from _common import crop_resize, MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread  # noqa: E402
 
 PRESETS = ("golden-hour", "dusk", "night")
 
 
 def make_photo(path: Path) -> str:
-    from PIL import Image
-
     src = SHARED / "authors-demo" / "8_3" / "org1.jpg"
     if not src.is_file():
         src = REPO / "src" / "stillwave" / "examples" / "lake.jpg"
-    im = Image.open(src).convert("RGB")
-    w, h = im.size
-    if w / h > 16 / 9:
-        nw = int(h * 16 / 9)
-        im = im.crop(((w - nw) // 2, 0, (w - nw) // 2 + nw, h))
-    elif w / h < 16 / 9:
-        nh = int(w * 9 / 16)
-        im = im.crop((0, (h - nh) // 2, w, (h - nh) // 2 + nh))
-    im.resize((1920, 1080), Image.LANCZOS).save(path, quality=92)
+    crop_resize(src, (1920, 1080), path)
     return src.parent.name + "/" + src.name if src.parent.name == "8_3" else src.name
 
 
