@@ -65,10 +65,23 @@ def _sw(*args: str, env=None, check=True) -> subprocess.CompletedProcess:
     return r
 
 
+def _auto_stamp() -> dict:
+    """What made an automatic mask and texture: the hashes of the segment and reflect code and of
+    every weights file. A kept mask/texture is reused only while these are unchanged, so a change of
+    code or weights is measured, never a cached result of the previous version."""
+    import hashlib
+
+    pkg = REPO / "src" / "stillwave"
+    out = {}
+    for path in sorted([*(pkg / "segment").rglob("*.py"), *(pkg / "reflect").rglob("*.py"), *(pkg / "weights").glob("*.safetensors")]):
+        out[str(path.relative_to(pkg))] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    return out
+
+
 def _make_scene(d: Path, folder: Path, auto: bool) -> None:
     """A fresh scene folder (no parameters: every fit starts from the defaults, as a user's first
-    does) with the authors' mask and texture, or (auto) with our own segment + reflect, made once
-    in ``d``-src and reused."""
+    does) with the authors' mask and texture, or (auto) with our own segment + reflect, made
+    in ``d``-src and reused while the code and weights that made them are unchanged (_auto_stamp)."""
     from stillwave.scene import MASK_FILE, REFLECTION_FILE
 
     args = ["scene", str(folder / "org1.jpg"), "-o", str(d), "--force"]
@@ -76,10 +89,14 @@ def _make_scene(d: Path, folder: Path, auto: bool) -> None:
         _sw(*args, "--mask", str(folder / "msk.png"), "--reflection", str(folder / "tex1.jpg"))
         return
     src = d.with_name(d.name + "-src")
-    if not ((src / MASK_FILE).is_file() and (src / REFLECTION_FILE).is_file()):
+    stamp = _auto_stamp()
+    made = src / "made-by.json"
+    kept = (src / MASK_FILE).is_file() and (src / REFLECTION_FILE).is_file() and made.is_file()
+    if not (kept and json.loads(made.read_text()) == stamp):
         _sw("scene", str(folder / "org1.jpg"), "-o", str(src), "--force")
         _sw("segment", str(src))
         _sw("reflect", str(src))
+        made.write_text(json.dumps(stamp))
     _sw(*args, "--mask", str(src / MASK_FILE), "--reflection", str(src / REFLECTION_FILE))
 
 
