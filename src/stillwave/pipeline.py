@@ -13,6 +13,8 @@ other than an interruption) removes the folder when it created it.
 
 from __future__ import annotations
 
+import dataclasses
+
 import importlib.resources
 import time
 from dataclasses import dataclass, field
@@ -155,6 +157,10 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
 
         parse_size(f"{s.size[0]}x{s.size[1]}")  # the same bounds as --size
     parse_set_args(list(s.sets), Params())  # a misspelt --set is refused now, not after the fit
+    from .fit import FitSettings
+
+    fit_settings = FitSettings(budget_seconds=s.budget_seconds, seed=s.seed, max_evals=s.max_evals)
+    fit_settings.validate()  # the fit's own checks (--max-evals 0 is refused as by fit and timelapse)
     stages = [st for st in STAGES if st != "view" or s.viewer]
     times: dict[str, float] = {}
 
@@ -223,14 +229,14 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
                                                                   scene.file(REFLECTION_FILE)):
             say("  kept the fitted parameters")
         else:
-            from .fit import FitInterrupted, FitSettings, fit_scene
+            from .fit import FitInterrupted, fit_scene
 
             stale = s.resume and redo
             redo = True
 
             try:
-                fit_scene(scene, FitSettings(budget_seconds=s.budget_seconds, seed=s.seed, max_evals=s.max_evals or None,
-                                             resume=s.resume and not stale and scene.file(FIT_STATE_FILE).is_file()))
+                fit_scene(scene, dataclasses.replace(fit_settings, resume=s.resume and not stale
+                                                     and scene.file(FIT_STATE_FILE).is_file()))
             except FitInterrupted:
                 raise KeyboardInterrupt from None
         times["fit"] = time.perf_counter() - t

@@ -21,7 +21,18 @@ def test_energy_command(scene_dir, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["variant"] == "cheap"
     assert out["energy"] == pytest.approx(out["dists"] + out["hist"] + out["detail_weight"] * out["detail"])
-    assert out["detail_weight"] > 0 and out["detail"] >= 0
+    assert out["detail_weight"] > 0
+    # the detail term is the Energy's (the scene's images, the same variant), not a constant
+    from stillwave.fit.energy import Energy
+    from stillwave.fit.stage import scene_images
+
+    terms = Energy(scene_images(Scene.open(scene_dir)), "cheap")([TRUTH])
+    assert out["detail"] == pytest.approx(float(terms.detail[0]), rel=1e-4, abs=1e-6)
+    calm = tmp_path / "calm.json"
+    dump_params_file(str(calm), TRUTH.replace(windspeed=1.5, choppiness=0.0))
+    assert main(["energy", str(scene_dir), "--params", str(calm)]) == 0
+    out_calm = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert abs(out_calm["detail"] - out["detail"]) > 1e-3  # glassy water has other gradients
     assert "HED" in out["metric"]
     assert main(["energy", str(scene_dir), "--params", str(pf), "--full"]) == 0
     full = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

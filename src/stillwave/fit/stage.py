@@ -73,6 +73,49 @@ class FitSettings:
     final_grid: int | None = None
     """FFT grid of the final decision's views (None: the fit's; 512: the video's)"""
 
+    def validate(self) -> None:
+        """InputError (named after the CLI's option) for a value the fit cannot use, so that the
+        command line and the API refuse the same values the same way, before any work."""
+        from .optimizers import OPTIMIZERS
+        from .priors import SEARCH_RANGES
+        from .variants import VARIANTS
+
+        def number(name: str, v, lo: float = 0.0, *, strict: bool = False, hi: float | None = None) -> None:
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (v > lo if strict else v >= lo)
+            if not ok or (hi is not None and v > hi):
+                bound = f"{'above' if strict else 'at least'} {lo:g}" + (f" and at most {hi:g}" if hi is not None else "")
+                raise InputError(f"--{name} must be a number {bound}, got {v!r}")
+
+        def choice(name: str, v, options) -> None:
+            if v not in options:
+                raise InputError(f"--{name} {v!r} is not one of {', '.join(sorted(options))}")
+
+        choice("optimizer", self.optimizer, OPTIMIZERS)
+        if self.budget_seconds is not None:
+            number("budget-seconds", self.budget_seconds, strict=True)
+        if self.max_evals is not None and not (isinstance(self.max_evals, int) and self.max_evals >= 1):
+            raise InputError(f"--max-evals must be an integer of at least 1 (leave it out for no limit), got {self.max_evals!r}")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            raise InputError(f"--seed must be an integer, got {self.seed!r}")
+        choice("energy", self.energy, VARIANTS)
+        if self.refine is not None:
+            choice("refine", self.refine, VARIANTS)
+        number("refine-share", self.refine_share, hi=0.9)
+        choice("colors", self.colors, ("solve", "search"))
+        choice("backbone", self.backbone, ("auto", "imagenet", "hed"))
+        if self.vgg16 is not None and not Path(self.vgg16).is_file():
+            raise InputError(f"--vgg16: no such file {self.vgg16}")
+        choice("ranges", self.ranges, SEARCH_RANGES)
+        number("horizon-prior", self.horizon_prior)
+        number("detail-weight", self.detail_weight)
+        number("camera-prior", self.camera_prior)
+        if not (isinstance(self.final_views, int) and 1 <= self.final_views <= 16):
+            raise InputError(f"--final-views must be an integer from 1 to 16, got {self.final_views!r}")
+        for name, g in (("grid", self.grid), ("final-grid", self.final_grid)):
+            if g is not None:
+                if not isinstance(g, int) or isinstance(g, bool) or g < 8 or g > 2048 or g & (g - 1):
+                    raise InputError(f"--{name} {g!r}: the FFT grid must be a power of two from 8 to 2048 (e.g. 128, 256, 512)")
+
 
 @dataclass(frozen=True)
 class FitOutput:
@@ -220,10 +263,9 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     from .search import FitConfig, camera_prior, estimate_params, make_energy
 
     t_start = time.perf_counter() if t_start is None else float(t_start)
+    settings.validate()
     scene = as_scene(scene)
     images = scene_images(scene)
-    if settings.budget_seconds is not None and settings.budget_seconds <= 0:
-        raise InputError("--budget-seconds must be positive")
     root = scene.root
     state_path = scene.file(FIT_STATE_FILE)
     start = (scene.params() or [Params()])[0]
