@@ -109,3 +109,24 @@ def test_pairs_rendered_by_the_offline_renderer(skies_only):
     x, y, frame = ds.render_pair(rng, ds.load_source(skies_only[1]))
     assert x.shape == y.shape == (224, 224, 3) and x.dtype == np.uint8
     assert x.std() > 0  # something was rendered
+
+
+def test_a_cut_source_cache_file_is_redone(tmp_path):
+    """A cache PNG cut short (a kill mid-write, from before the writes were atomic) is read as
+    missing and written again, not passed to cv2.cvtColor as None (review R7)."""
+    from stillwave.io import save_png
+
+    photo = tmp_path / "lake.png"
+    rng = np.random.default_rng(0)
+    save_png(photo, rng.integers(0, 255, (40, 60, 3), dtype=np.uint8))
+    src = ds.Source("cut-test-lake", path=str(photo))
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (cache / "cut-test-lake.png").write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00")  # a truncated file
+    ds._SOURCE_CACHE.pop(src.key, None)
+    img = ds.load_source(src, cache)
+    assert img.shape == (40, 60, 3)
+    ds._SOURCE_CACHE.pop(src.key, None)
+    again = ds.load_source(src, cache)  # now from the rewritten cache file
+    assert np.array_equal(again, img)
+    assert not list(cache.glob(".*.tmp*"))

@@ -32,6 +32,7 @@ import numpy as np
 
 import stillwave
 from stillwave.params import PARAM_SPECS, Params
+from stillwave.io import atomic_write_text
 from stillwave.provenance import git_label, sha256_bytes, sha256_file
 from stillwave.render.camera import horizon_v
 
@@ -205,8 +206,9 @@ def load_source(src: Source, cache_dir: Path | None = None) -> np.ndarray:
         img = procedural_sky(int(src.seed or 0))
     else:
         f = cache_dir / f"{src.key}.png" if cache_dir else None
-        if f is not None and f.is_file():
-            img = cv2.cvtColor(cv2.imread(str(f), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+        cached = cv2.imread(str(f), cv2.IMREAD_COLOR) if f is not None and f.is_file() else None
+        if cached is not None:  # an unreadable cache file (cut by a kill before the atomic writes) is redone
+            img = cv2.cvtColor(cached, cv2.COLOR_BGR2RGB)
         else:
             from stillwave.io import load_photo
 
@@ -215,8 +217,10 @@ def load_source(src: Source, cache_dir: Path | None = None) -> np.ndarray:
             if s < 1:
                 img = cv2.resize(img, (round(img.shape[1] * s), round(img.shape[0] * s)), interpolation=cv2.INTER_AREA)
             if f is not None:
+                from stillwave.io import save_png
+
                 f.parent.mkdir(parents=True, exist_ok=True)
-                cv2.imwrite(str(f), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+                save_png(f, img)  # atomic: a kill leaves the old file or none, never half a PNG
     _SOURCE_CACHE[src.key] = img
     return img
 
@@ -583,9 +587,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     n_held = sum(split_of(s.key) == "heldout" for s in sources)
     print(f"{len(sources)} source images ({n_held} held out): " + ", ".join(f"{s.kind}:{s.key}" for s in sources[:8]) + " ...", flush=True)
     (args.root).mkdir(parents=True, exist_ok=True)
-    (args.root / "sources.json").write_text(
-        json.dumps([{"key": s.key, "path": s.path, "kind": s.kind, "split": split_of(s.key)} for s in sources], indent=1)
-    )
+    atomic_write_text(args.root / "sources.json",
+                      json.dumps([{"key": s.key, "path": s.path, "kind": s.kind, "split": split_of(s.key)} for s in sources], indent=1))
     render_dir = Path(stillwave.__file__).resolve().parent / "render"
     manifest = {
         "command": "python -m stillwave_train.reflect.dataset " + " ".join(sys.argv[1:] if argv is None else argv),
@@ -595,7 +598,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "commit": git_label("src/stillwave/render", cwd=REPO_ROOT),
         "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
-    (args.root / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    atomic_write_text(args.root / "manifest.json", json.dumps(manifest, indent=1))
     order = [("heldout", args.heldout_shards), ("train", args.train_shards)]
     if not args.heldout_first:
         order = order[::-1]
