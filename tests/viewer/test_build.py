@@ -183,3 +183,72 @@ def test_cli_params_set_and_missing_reflection(tmp_path, capsys):
     d = _data(out.read_text())
     assert d["sets"] == [other.replace(fov=70.0).to_dict()]
     assert main(["view", str(scene), "-o", str(out), "--set", "nonsense=1"]) == 2
+
+
+def test_png_files_travel_as_their_bytes_only_when_they_hold_the_pixels(tmp_path):
+    """viewer.build.png_file_uri: a plain 8-bit PNG whose pixels are the array goes into the page
+    as its own bytes; one with a gamma chunk (a browser would apply it), of other pixels, another
+    size or channel count, or not a PNG, is refused (the caller encodes the array)."""
+    import base64
+    import io as _io
+
+    from PIL import Image
+
+    from stillwave.io import save_png
+    from stillwave.viewer.build import png_file_uri
+
+    ph, m, _ = synthetic_scene(64, 36)
+    save_png(tmp_path / "p.png", ph)
+    save_png(tmp_path / "m.png", m)
+    uri = png_file_uri(tmp_path / "p.png", ph)
+    assert uri == "data:image/png;base64," + base64.b64encode((tmp_path / "p.png").read_bytes()).decode("ascii")
+    back = np.asarray(Image.open(_io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))))
+    assert np.array_equal(back, ph)
+    assert png_file_uri(tmp_path / "m.png", m) is not None
+    other = ph.copy()
+    other[3, 5, 1] ^= 1
+    assert png_file_uri(tmp_path / "p.png", other) is None  # one pixel differs
+    assert png_file_uri(tmp_path / "p.png", ph[:, :32].copy()) is None  # another size
+    assert png_file_uri(tmp_path / "m.png", ph) is None  # grey file, colour array
+    import struct
+    import zlib
+
+    raw = (tmp_path / "p.png").read_bytes()
+    gama = b"gAMA" + struct.pack(">I", 45455)
+    chunk = struct.pack(">I", 4) + gama + struct.pack(">I", zlib.crc32(gama))
+    (tmp_path / "g.png").write_bytes(raw[:33] + chunk + raw[33:])  # after the signature and IHDR
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "g.png")), ph)  # the same pixels, but a gamma
+    assert png_file_uri(tmp_path / "g.png", ph) is None
+    Image.fromarray(ph).save(tmp_path / "j.jpg")
+    assert png_file_uri(tmp_path / "j.jpg", ph) is None
+    assert png_file_uri(None, ph) is None
+
+
+def test_time_lapse_page_shows_the_scene_files_pixels(tmp_path):
+    """The page of a time-lapse scene: every image decodes to the scene's arrays, whether it
+    travelled as the file's own bytes or was encoded."""
+    import base64
+    import io as _io
+
+    from PIL import Image
+
+    from stillwave.io import save_png
+    from stillwave.scene import Scene
+    from stillwave.viewer.build import build_viewer_from_scene
+
+    root = _scene(tmp_path, params=(TEST_PARAMS, TEST_PARAMS.replace(oc_r=0.5)))
+    scene = Scene.open(root)
+    ph, _, rf = synthetic_scene(64, 36)
+    scene.set_look(1, photo=ph[::-1].copy(), reflection=rf[:, ::-1].copy(), source="test")
+    d = _data(build_viewer_from_scene(root, ViewerSettings(grid=16)))
+
+    def img(uri):
+        return np.asarray(Image.open(_io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))).convert("RGB"))
+
+    scene = Scene.open(root)
+    for i in range(2):
+        assert np.array_equal(img(d["photos"][i]), scene.look_photo(i))
+        assert np.array_equal(img(d["reflections"][i]), scene.look_reflection(i))
+    assert np.array_equal(np.asarray(Image.open(_io.BytesIO(base64.b64decode(d["mask"].split(",", 1)[1])))), scene.mask())
+    # the look's PNG files travel as they are
+    assert d["photos"][1].endswith(base64.b64encode(scene.path("photo.1").read_bytes()).decode("ascii")[-40:])

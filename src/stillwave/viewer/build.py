@@ -155,6 +155,63 @@ def _png_data_uri(img: np.ndarray) -> str:
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
+def _png_uris(images: Sequence[np.ndarray]) -> list[str]:
+    """_png_data_uri of each image, encoded side by side (Pillow's PNG encoder releases the GIL:
+    four 1920x1080 textures took ~0.6 s each, one after the other)."""
+    if len(images) < 2:
+        return [_png_data_uri(a) for a in images]
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(len(images), os.cpu_count() or 1)) as pool:
+        return list(pool.map(_png_data_uri, images))
+
+
+#: PNG chunks a file may hold and still travel into the page as its own bytes: nothing that
+#: changes how a browser shows the pixels (gamma, colour profile, transparency, palette, EXIF).
+_PLAIN_PNG_CHUNKS = {b"IHDR", b"IDAT", b"IEND", b"tEXt", b"zTXt", b"iTXt", b"pHYs", b"tIME"}
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_file_uri(path: "str | Path | None", image: np.ndarray) -> str | None:
+    """The data: URI of the PNG file ``path`` as it is, where its pixels are exactly ``image``
+    (an 8-bit grey or RGB PNG without gamma, colour-profile, transparency or EXIF chunks, which
+    a browser would apply, and whose decoding equals the array); else None (the caller encodes
+    the array). A scene's textures and the looks' photos are PNG files already: their bytes
+    spare the page the encoding of each again (about 0.6 s per 1920x1080 image)."""
+    import struct
+
+    if path is None:
+        return None
+    p = Path(path)
+    if p.suffix.lower() != ".png" or not p.is_file():
+        return None
+    data = p.read_bytes()
+    if not data.startswith(_PNG_SIGNATURE):
+        return None
+    channels = {0: 1, 2: 3}
+    pos, ihdr = 8, None
+    while pos + 8 <= len(data):
+        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        if kind not in _PLAIN_PNG_CHUNKS:
+            return None
+        if kind == b"IHDR":
+            ihdr = data[pos + 8:pos + 8 + n]
+        pos += 12 + n
+        if kind == b"IEND":
+            break
+    if ihdr is None or len(ihdr) != 13:
+        return None
+    w, h, depth, ctype = struct.unpack(">IIBB", ihdr[:10])
+    want_c = 1 if image.ndim == 2 else image.shape[2]
+    if depth != 8 or channels.get(ctype) != want_c or (h, w) != image.shape[:2] or image.dtype != np.uint8:
+        return None
+    with Image.open(io.BytesIO(data)) as im:
+        if not np.array_equal(np.asarray(im), image):
+            return None
+    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+
+
 def _b64(a: np.ndarray) -> str:
     return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
 
@@ -178,10 +235,14 @@ def viewer_data(
     *,
     title: str = "stillwave",
     photo_uris: Sequence[str | None] | None = None,
+    reflection_uris: Sequence[str | None] | None = None,
+    mask_uri: str | None = None,
     balls: Sequence = (),
 ) -> dict:
     """The JSON object the page reads (everything but the code). ``balls``: render.balls.Ball
-    objects the page places on load (the scene's, as `render` draws them)."""
+    objects the page places on load (the scene's, as `render` draws them). ``photo_uris``,
+    ``reflection_uris``, ``mask_uri``: an image's own encoded bytes as a data: URI (None: encode
+    the array), used only where the images are not downscaled."""
     from ..render import gaussian_noise
 
     settings.validate()
@@ -199,9 +260,15 @@ def viewer_data(
         nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
         small = [SceneImages.from_arrays(p, mask, r).resized(nw, nh) for p, r in zip(photos, reflections)]
         photos, reflections, mask = [s.photo for s in small], [s.reflection for s in small], small[0].mask
-        photo_uris = None  # re-encoded below
+        photo_uris = reflection_uris = mask_uri = None  # re-encoded below
         h, w = mask.shape
     noise = np.asarray(gaussian_noise(settings.grid, settings.seed), dtype=np.float32)  # (grid, grid, 2)
+    photo_list = list(photo_uris or [None] * len(photos))
+    refl_list = list(reflection_uris or [None] * len(reflections))
+    todo = [(lst, k, img) for lst, imgs in ((photo_list, photos), (refl_list, reflections))
+            for k, img in enumerate(imgs) if lst[k] is None]
+    for (lst, k, _), uri in zip(todo, _png_uris([img for _, _, img in todo])):
+        lst[k] = uri
     return {
         "title": title,
         "specs": param_specs_js(),
@@ -220,9 +287,9 @@ def viewer_data(
         "height": h,
         "photo_width": photo_w,
         "photo_height": photo_h,
-        "photos": [u or _png_data_uri(p) for p, u in zip(photos, photo_uris or [None] * len(photos))],
-        "reflections": [_png_data_uri(r) for r in reflections],
-        "mask": _png_data_uri(mask),
+        "photos": photo_list,
+        "reflections": refl_list,
+        "mask": mask_uri or _png_data_uri(mask),
         "noise": _b64(noise),
         "constants": kernel_constants(),
         "int_constants": list(INT_CONSTANTS),
@@ -245,6 +312,8 @@ def build_viewer_html(
     *,
     title: str = "stillwave",
     photo_uris: Sequence[str | None] | None = None,
+    reflection_uris: Sequence[str | None] | None = None,
+    mask_uri: str | None = None,
     balls: Sequence = (),
 ) -> str:
     """The whole page as one string. ``photos``/``reflections`` may be single arrays or lists
@@ -257,7 +326,7 @@ def build_viewer_html(
     if isinstance(params, Params):
         params = [params]
     data = viewer_data(photos, mask, reflections, params or [], settings or ViewerSettings(), title=title,
-                       photo_uris=photo_uris, balls=balls)
+                       photo_uris=photo_uris, reflection_uris=reflection_uris, mask_uri=mask_uri, balls=balls)
     template = _pkg_text("template.html")
     glsl = "\n".join(_pkg_text(f"glsl/{n}") for n in GLSL_FILES)
     js = "\n".join(_pkg_text(n) for n in JS_FILES)
@@ -313,8 +382,25 @@ def build_viewer_from_scene(
     if main_photo is not None and main_photo.suffix.lower() in (".jpg", ".jpeg"):
         uris = ["data:image/jpeg;base64," + base64.b64encode(main_photo.read_bytes()).decode("ascii")]
         uris += [None if scene.has_look("photo", i) else uris[0] for i in range(1, len(photos))]
+    # the PNG files of the scene (looks' photos, textures, mask) travel as their own bytes too,
+    # where they hold exactly the pixels shown (png_file_uri); the others are encoded
+    def file_of(kind: str, i: int):
+        return scene.path(kind if i == 0 else scene.look_key(kind, i))
+
+    for i, ph in enumerate(photos):
+        if uris[i] is None:
+            uris[i] = uris[0] if i > 0 and not scene.has_look("photo", i) else png_file_uri(file_of("photo", i), ph)
+    ruris: list[str | None] = []
+    for i, rf in enumerate(refls):
+        if not scene.has("reflection"):  # the mirrored stand-in: encoded
+            ruris.append(None)
+        elif i > 0 and not scene.has_look("reflection", i):
+            ruris.append(ruris[0])
+        else:
+            ruris.append(png_file_uri(file_of("reflection", i), rf))
     return build_viewer_html(photos, mask, refls, params, settings, title=f"stillwave: {Path(scene.root).resolve().name}",
-                             photo_uris=uris, balls=scene.balls())
+                             photo_uris=uris, reflection_uris=ruris, mask_uri=png_file_uri(file_of("mask", 0), mask),
+                             balls=scene.balls())
 
 
 def build_viewer(scene: "str | Path | Scene", out: str | Path | None = None,
