@@ -107,3 +107,24 @@ def test_radial_factors_reproduce_the_spectrum(spectrum):
                 want = spectrum_value(k, cos_phi, wind, sid)
                 got = max(a * (1.0 + d * (2.0 * cos_phi * cos_phi - 1.0)), 0.0)
                 assert got == pytest.approx(want, rel=1e-12, abs=1e-300)
+
+
+@pytest.mark.parametrize("spectrum", ["elfouhaily", "phillips"])
+def test_a_videos_tabulated_spectra_are_the_batch_spectra_bit_for_bit(spectrum):
+    """The frames of a video (one wave state, many times) take packed_spectra_batch's tabulated
+    path (ocean._STATIC: the state's time-independent table, then only the phases): its spectra
+    must be exactly those of the general batch kernel, at every time and for long and short loops
+    (phases beyond the 64-entry table included)."""
+    from stillwave.render import ocean
+
+    for grid, state, loop in ((32, (30.0, 4.0, 0.0), 8.0), (64, (549.8, 15.46, 101.0), 16.0), (64, (200.0, 25.0, 270.5), 0.5)):
+        times = [0.0, 1.3, 7.77, loop * 0.999]
+        ref = ocean.packed_spectra_batch(grid, [(*state, t) for t in times] + [(*state, 0.1)], spectrum, 3, loop)[:4]
+        one = np.concatenate([ocean.packed_spectra_batch(grid, [(*state, t)], spectrum, 3, loop) for t in times])
+        table = ocean._STATIC.local.table
+        assert table is not None and table[0][0] == grid and table[0][1:4] == state  # the tabulated path ran
+        assert np.array_equal(ref.view(np.uint32), one.view(np.uint32)), (grid, state, loop)
+    # another state is computed afresh (and tabulated on its second call), never from the stale table
+    a = ocean.packed_spectra_batch(32, [(31.0, 4.0, 0.0, 0.5)], spectrum, 3, 8.0)
+    b = ocean.packed_spectra_batch(32, [(31.0, 4.0, 0.0, 0.5), (31.0, 4.0, 0.0, 0.5)], spectrum, 3, 8.0)[:1]
+    assert np.array_equal(a, b)

@@ -175,6 +175,15 @@ class Components:
 _WORKSPACE = threading.local()
 
 
+def single_threaded_renders() -> None:
+    """From now on this thread renders on one core: numba's parallel kernels and the FFT use one
+    thread here (for frames rendered side by side, one per thread: video.parallel_frames)."""
+    import numba
+
+    numba.set_num_threads(1)
+    _WORKSPACE.fft_workers = 1
+
+
 def scratch(name: str, shape: tuple, dtype) -> np.ndarray:
     """A per-thread scratch array kept between calls (the last shape of each name only).
 
@@ -207,7 +216,7 @@ def _prepare(params_list: Sequence[Params], t: float | Sequence[float], images: 
     )
     if settings.amplitude != 1.0:
         sp *= np.float32(settings.amplitude)
-    fields = ocean_fields(sp, workers=-1, overwrite=True)
+    fields = ocean_fields(sp, workers=getattr(_WORKSPACE, "fft_workers", -1), overwrite=True)
     keys = np.array([index[s] for s in states], dtype=np.int64)
     lams = np.array([p.choppiness for p in params_list], dtype=np.float64)
     pyr = scratch("pyramid", (b, total), np.float32)

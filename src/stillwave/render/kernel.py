@@ -405,7 +405,7 @@ def _to_u8(x):
     return np.uint8(min(255.0, max(0.0, x * 255.0 + 0.5)))
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, nogil=True, error_model="numpy", fastmath=True)
 def wall_reach(cams, footings, map_width, out):
     """out[i]: an upper bound of the distance from camera i's foot to any wall foot its march can
     compute (FAR_WALL where a wall stands at the horizon), from the march map's distinct
@@ -440,7 +440,7 @@ def wall_reach(cams, footings, map_width, out):
         out[i] = min(best, FAR_WALL) * (1.0 + 1e-6) + 1e-6
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def sample_backdrop(window, photo, mask, out):
     """out (H, W, 4) float32: the photo (RGB in [0, 1]) and the water opacity at each output pixel.
 
@@ -802,7 +802,7 @@ def _shade_balls_phase(fi, j, n, frames, scene, out_img, sc, act, balls, sh, rdx
             out_img[fi, j, i, c] = _to_u8(alpha * col + (1.0 - alpha) * backdrop[j, i, c])
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy", fastmath=True)
+@nb.njit(cache=True, nogil=True, parallel=True, error_model="numpy", fastmath=True)
 def shade_frames(frames, surfaces, scene, opts, out_img, comps):
     """Shade B frames: out_img (B, H, W, 3) uint8 (opts.mode 0) or comps (B, H, W, N_COMPONENTS)
     float32 (mode 1); frames: FrameBatch, surfaces: Surfaces, scene: SceneArrays (H, W: the

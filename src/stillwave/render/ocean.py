@@ -13,6 +13,7 @@ into a mip pyramid, sampled per pixel at its footprint so distant water is filte
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -151,7 +152,7 @@ def _spectrum_row(xi, grid, patch, wind_dir, sid, omega0, t, amp, spread, kmax, 
         _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos_t, sin_t, grid - iz, half, False, out)
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, nogil=True, parallel=True)
 def _packed_spectra_batch(xi, grid, patches, winds, wind_dirs, sid, omega0, times, out):
     """out (B, 4, grid, grid) complex64: packed spectra of B wave states, parallel over all rows."""
     b = out.shape[0]
@@ -174,6 +175,164 @@ def _packed_spectra_batch(xi, grid, patches, winds, wind_dirs, sid, omega0, time
         _spectrum_row(
             xi, grid, patches[i], wind_dirs[i], sid, omega0, times[i], amps[i], spreads[i], kmaxs[i], cos_t[i], sin_t[i], iz, out[i]
         )
+
+
+# --- the same spectra for many times of one wave state (a video's frames) ----------------------
+# A video renders one wave state (patch, wind, direction) at hundreds of times; everything of
+# _spectrum_cell but the phase (cos, sin of m omega0 t) is the same in every frame. These
+# kernels compute it once per state (_static_spectrum) and then, per frame, only the phase and
+# the packed values (_spectrum_at_time), with the same expressions in the same order as
+# _spectrum_cell, so the spectra are bit for bit those of _packed_spectra_batch
+# (tests/render/test_physics.py). About a third of a frame's spectrum time.
+
+#: _static_spectrum's cell kinds: not computed here (the mirror of another cell), computed,
+#: computed with its mirror at -k, the k = 0 cell (zero).
+_CELL_MIRRORED, _CELL_ONE, _CELL_PAIR, _CELL_ZERO = 0, 1, 2, 3
+#: Float channels of the static table: am, xr + yr, xim + yim, xr - yr, xim - yim, kx, kz, kx/k, kz/k.
+_N_STATIC = 9
+
+
+@nb.njit(cache=True, inline="always")
+def _static_cell(xi, grid, dk, wx, wz, sid, omega0, amp, spread, scale, iz, ix, mirror, kind, mq, st):
+    """_spectrum_cell's time-independent part at (iz, ix) -> kind, mq (omega / omega0) and st."""
+    nt = amp.shape[0]
+    nz = iz if iz < grid // 2 else iz - grid
+    kz = nz * dk
+    mz = (grid - iz) % grid
+    nx = ix if ix < grid // 2 else ix - grid
+    kx = nx * dk
+    k = math.sqrt(kx * kx + kz * kz)
+    mx = (grid - ix) % grid
+    if k == 0.0:
+        kind[iz, ix] = _CELL_ZERO
+        return
+    cosphi = (kx * wx + kz * wz) / k
+    fi = k * scale
+    i0 = int(fi)
+    if i0 >= nt - 1:
+        i0 = nt - 2
+    tt = fi - i0
+    a = amp[i0] * (1.0 - tt) + amp[i0 + 1] * tt
+    d = spread[i0] * (1.0 - tt) + spread[i0 + 1] * tt
+    s = a * (1.0 + d * (2.0 * cosphi * cosphi - 1.0))
+    if s < 0.0:
+        s = 0.0
+    am = math.sqrt(s * 0.5) * dk * 0.7071067811865476
+    mq[iz, ix] = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
+    xr = xi[iz, ix, 0]
+    xim = xi[iz, ix, 1]
+    yr = xi[mz, mx, 0]
+    yim = xi[mz, mx, 1]
+    st[iz, ix, 0] = am
+    st[iz, ix, 1] = xr + yr
+    st[iz, ix, 2] = xim + yim
+    st[iz, ix, 3] = xr - yr
+    st[iz, ix, 4] = xim - yim
+    st[iz, ix, 5] = kx
+    st[iz, ix, 6] = kz
+    st[iz, ix, 7] = kx / k
+    st[iz, ix, 8] = kz / k
+    kind[iz, ix] = _CELL_PAIR if mirror else _CELL_ONE
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _static_spectrum(xi, grid, patch, wind, wind_dir, sid, omega0, kind, mq, st):
+    """The time-independent table of one wave state (rows and mirrors as _spectrum_row)."""
+    amp = np.empty(TABLE_SIZE)
+    spread = np.empty(TABLE_SIZE)
+    kmax = _radial_tables(grid, patch, wind, sid, amp, spread)
+    dk = 2.0 * math.pi / patch
+    wx = math.cos(wind_dir)
+    wz = math.sin(wind_dir)
+    scale = (amp.shape[0] - 1) / kmax
+    half = grid // 2
+    kind[:, :] = _CELL_MIRRORED
+    for iz in nb.prange(half + 1):
+        pair = 0 < iz < half
+        for ix in range(grid):
+            _static_cell(xi, grid, dk, wx, wz, sid, omega0, amp, spread, scale, iz, ix, pair and ix != half, kind, mq, st)
+        if pair:
+            _static_cell(xi, grid, dk, wx, wz, sid, omega0, amp, spread, scale, grid - iz, half, False, kind, mq, st)
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _spectrum_at_time(grid, omega0, t, kind, mq, st, out):
+    """out (4, grid, grid) complex64: the packed spectra of the tabulated state at time t."""
+    nph = 64
+    cos_t = np.empty(nph)
+    sin_t = np.empty(nph)
+    for m in range(nph):
+        cos_t[m] = math.cos(m * omega0 * t)
+        sin_t[m] = math.sin(m * omega0 * t)
+    for iz in nb.prange(grid):
+        for ix in range(grid):
+            kd = kind[iz, ix]
+            if kd == _CELL_MIRRORED:
+                continue
+            if kd == _CELL_ZERO:
+                for f in range(4):
+                    out[f, iz, ix] = 0.0
+                continue
+            m = mq[iz, ix]
+            if m < nph:
+                c = cos_t[m]
+                sn = sin_t[m]
+            else:
+                c = math.cos(m * omega0 * t)
+                sn = math.sin(m * omega0 * t)
+            am = st[iz, ix, 0]
+            hr = am * (st[iz, ix, 1] * c - st[iz, ix, 2] * sn)
+            hi = am * (st[iz, ix, 3] * sn + st[iz, ix, 4] * c)
+            kx = st[iz, ix, 5]
+            kz = st[iz, ix, 6]
+            ikx = st[iz, ix, 7]
+            ikz = st[iz, ix, 8]
+            dxr = ikx * hi
+            dxi = -ikx * hr
+            dzr = ikz * hi
+            dzi = -ikz * hr
+            exr = -kx * hi
+            exi = kx * hr
+            ezr = -kz * hi
+            ezi = kz * hr
+            fxx = kx * ikx
+            fzz = kz * ikz
+            fxz = kx * ikz
+            out[0, iz, ix] = complex(hr - dxi, hi + dxr)
+            out[1, iz, ix] = complex(dzr - exi, dzi + exr)
+            out[2, iz, ix] = complex(ezr - fxx * hi, ezi + fxx * hr)
+            out[3, iz, ix] = complex(fzz * hr - fxz * hi, fzz * hi + fxz * hr)
+            if kd == _CELL_PAIR:
+                mz = (grid - iz) % grid
+                mx = (grid - ix) % grid
+                out[0, mz, mx] = complex(hr + dxi, -hi + dxr)
+                out[1, mz, mx] = complex(dzr + exi, -dzi + exr)
+                out[2, mz, mx] = complex(ezr + fxx * hi, -ezi + fxx * hr)
+                out[3, mz, mx] = complex(fzz * hr + fxz * hi, -fzz * hi + fxz * hr)
+
+
+class _StaticSpectrum:
+    """The last wave state asked for twice in a row by packed_spectra_batch with one state: its
+    time-independent table (about 100 bytes per grid cell: 26 MB at grid 512), so the frames
+    of a video compute only their phases. One state is kept per thread."""
+
+    def __init__(self) -> None:
+        self.local = threading.local()
+
+    def get(self, key, build):
+        loc = self.local
+        hit = getattr(loc, "table", None)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        if getattr(loc, "last", None) == key:  # the second call with this state: tabulate it
+            loc.table = (key, build())
+            loc.last = None
+            return loc.table[1]
+        loc.last = key
+        return None
+
+
+_STATIC = _StaticSpectrum()
 
 
 @nb.njit(cache=True)
@@ -237,7 +396,7 @@ def _mips(grid, nlev, offsets, out):
         n = m
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, nogil=True, parallel=True)
 def fields_and_mips_batch(fields, keys, lams, grid, nlev, offsets, out):
     """out (B, total) float32 (layout.pyramid_layout): the pyramid of frame i from the packed
     fields fields[keys[i]] (ocean_fields) with choppiness lams[i]."""
@@ -300,6 +459,21 @@ def packed_spectra_batch(
     elif out.shape != shape or out.dtype != np.complex64:
         raise ValueError(f"out must be {shape} complex64, got {out.shape} {out.dtype}")
     omega0 = 2.0 * math.pi / loop_seconds
+    if st.shape[0] == 1:
+        patch, wind, wdir, t = (float(x) for x in st[0])
+        sid = SPECTRA[spectrum]
+
+        def build():
+            kind = np.empty((grid, grid), dtype=np.int8)
+            mq = np.zeros((grid, grid), dtype=np.int64)
+            tab = np.empty((grid, grid, _N_STATIC), dtype=np.float64)
+            _static_spectrum(xi, grid, patch, wind, float(np.radians(wdir)), sid, omega0, kind, mq, tab)
+            return kind, mq, tab
+
+        table = _STATIC.get((grid, patch, wind, wdir, sid, int(seed), float(loop_seconds)), build)
+        if table is not None:
+            _spectrum_at_time(grid, omega0, t, *table, out[0])
+            return out
     _packed_spectra_batch(
         xi, grid, st[:, 0].copy(), st[:, 1].copy(), np.radians(st[:, 2]), SPECTRA[spectrum], omega0, st[:, 3].copy(), out
     )

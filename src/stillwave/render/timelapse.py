@@ -17,12 +17,14 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable
 
+import numba as nb
 import numpy as np
 
 from ..errors import InputError
 from ..scene import Scene, as_scene
 from . import RenderSettings, SceneImages, render_frame
-from .video import VIDEO_FORMATS, default_size, fit_window, images_for_output, loop_times, write_video
+from .frames import _backdrop
+from .video import VIDEO_FORMATS, default_size, fit_window, images_for_output, loop_times, parallel_frames, write_video
 
 __all__ = ["TimelapseVideoSettings", "render_timelapse", "look_weights", "look_images", "render_look_still"]
 
@@ -82,11 +84,64 @@ def render_look_still(scene: Scene | str | Path, index: int, out: str | Path, *,
 
 
 def _blend(a: np.ndarray, b: np.ndarray, w: float) -> np.ndarray:
+    """(1 - w) a + w b of two uint8 images, rounded: the float32 arithmetic of
+    ``np.clip(a.astype(np.float32) * (1 - w) + b.astype(np.float32) * w + 0.5, 0, 255).astype(np.uint8)``
+    (bit for bit, tests/timelapse), in one parallel pass without the float32 temporaries."""
     if w <= 0.0:
         return a
     if w >= 1.0:
         return b
-    return np.clip(a.astype(np.float32) * (1.0 - w) + b.astype(np.float32) * w + 0.5, 0, 255).astype(np.uint8)
+    if a.shape != b.shape or a.dtype != np.uint8 or b.dtype != np.uint8:
+        raise ValueError(f"_blend: two uint8 images of one shape expected, got {a.shape} {a.dtype} and {b.shape} {b.dtype}")
+    out = np.empty_like(a)
+    _blend_kernel(np.ascontiguousarray(a).reshape(-1), np.ascontiguousarray(b).reshape(-1), np.float32(1.0 - w),
+                  np.float32(w), out.reshape(-1))
+    return out
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def _blend_kernel(a, b, wa, wb, out):
+    n = a.shape[0]
+    chunk = 16384
+    half = np.float32(0.5)
+    for c in nb.prange((n + chunk - 1) // chunk):
+        for k in range(c * chunk, min(n, (c + 1) * chunk)):
+            x = np.float32(a[k]) * wa + np.float32(b[k]) * wb + half
+            if x < np.float32(0.0):
+                x = np.float32(0.0)
+            elif x > np.float32(255.0):
+                x = np.float32(255.0)
+            out[k] = np.uint8(int(x))
+
+
+def _looks_for_output(scene: Scene, n: int, size: tuple[int, int], window) -> list[SceneImages]:
+    """Every look's images at the output's resolution: the same arrays as
+    ``images_for_output(look_images(scene, i), size, window)``, but each image is shrunk before
+    anything is computed from it and the mask (and so the march map) is read and prepared once:
+    the looks share it."""
+    import cv2
+
+    from .video import output_resolution
+
+    res = output_resolution(scene.size, size, window)
+
+    def shrink(a):
+        if res is None or (a.shape[1], a.shape[0]) == res:
+            return a
+        interp = cv2.INTER_AREA if res[0] < a.shape[1] else cv2.INTER_LINEAR  # as SceneImages.resized
+        return cv2.resize(a, res, interpolation=interp)
+
+    base = SceneImages.from_arrays(shrink(scene.look_photo(0)), shrink(scene.mask()), shrink(scene.look_reflection(0)))
+    looks = [base]
+    for i in range(1, n):
+        photo, refl = shrink(scene.look_photo(i)), shrink(scene.look_reflection(i))
+        for a, what in ((photo, "photo"), (refl, "reflection")):
+            if a.shape != base.photo.shape or a.dtype != np.uint8:
+                raise InputError(f"scene {scene.root}: look {i}'s {what} is {a.shape[1]}x{a.shape[0]}, "
+                                 f"the photo {base.photo.shape[1]}x{base.photo.shape[0]}")
+        looks.append(SceneImages(photo=np.ascontiguousarray(photo), mask=base.mask, reflection=np.ascontiguousarray(refl),
+                                 march=base.march, footings=base.footings))
+    return looks
 
 
 def render_timelapse(scene: Scene | str | Path, out: str | Path, settings: TimelapseVideoSettings = TimelapseVideoSettings(),
@@ -108,7 +163,7 @@ def render_timelapse(scene: Scene | str | Path, out: str | Path, settings: Timel
             notify(f"note: {out.suffix} needs even sides; rendering {size[0]}x{size[1]}")
     window = fit_window(scene.size, size)
     # every look's images at the output's resolution, once; the mask (and so the march map) is shared
-    looks = [images_for_output(look_images(scene, i), size, window) for i in range(n)]
+    looks = _looks_for_output(scene, n, size, window)
     base = looks[0]
     total = n * settings.seconds_per_look
     times = loop_times(total, settings.fps)
@@ -116,15 +171,25 @@ def render_timelapse(scene: Scene | str | Path, out: str | Path, settings: Timel
     geometry = sets[0]
     colour_names = [k for k in geometry.to_dict() if k.startswith(("oc_", "sh"))]
 
+    for look in looks:  # each look's resampled photo, cached before frames render side by side
+        _backdrop(look, window, size[0], size[1])
+
+    def frame(k: int) -> np.ndarray:
+        t = float(times[k])
+        i, j, w = look_weights(t, n, settings.seconds_per_look, settings.hold)
+        a, b = looks[i], looks[j]
+        if w <= 0.0 or w >= 1.0:  # a held look: its own images, whose resampled photo is cached
+            imgs = a if w <= 0.0 else b
+        else:
+            imgs = SceneImages(photo=_blend(a.photo, b.photo, w), mask=base.mask,
+                               reflection=_blend(a.reflection, b.reflection, w), march=base.march,
+                               footings=base.footings)
+        pi, pj = sets[i], sets[j]
+        p = geometry.replace(**{k: (1.0 - w) * getattr(pi, k) + w * getattr(pj, k) for k in colour_names})
+        return render_frame(imgs, p, t, size=size, window=window, settings=rs)
+
     def frames():
-        for t in times:
-            i, j, w = look_weights(float(t), n, settings.seconds_per_look, settings.hold)
-            a, b = looks[i], looks[j]
-            imgs = SceneImages(photo=_blend(a.photo, b.photo, w), mask=base.mask, reflection=_blend(a.reflection, b.reflection, w),
-                               march=base.march, footings=base.footings)
-            pi, pj = sets[i], sets[j]
-            p = geometry.replace(**{k: (1.0 - w) * getattr(pi, k) + w * getattr(pj, k) for k in colour_names})
-            yield render_frame(imgs, p, float(t), size=size, window=window, settings=rs)
+        yield from parallel_frames(frame, len(times))
 
     bar = None
     if progress:

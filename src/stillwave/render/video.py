@@ -54,16 +54,23 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def images_for_output(images: SceneImages, size: tuple[int, int], window: Sequence[float]) -> SceneImages:
-    """The scene's images resampled (area filter) to the resolution the output needs, never up."""
+def output_resolution(photo_size: tuple[int, int], size: tuple[int, int], window: Sequence[float]) -> tuple[int, int] | None:
+    """The resolution (w, h) the scene's images are shrunk to for an output of ``size`` showing
+    ``window`` of the frame (images_for_output); None where they are no larger than needed."""
     x0, y0, x1, y1 = window
     need_w = int(math.ceil(size[0] / (x1 - x0)))
     need_h = int(math.ceil(size[1] / (y1 - y0)))
-    w, h = images.size
+    w, h = photo_size
     if need_w >= w or need_h >= h:
-        return images
+        return None
     s = max(need_w / w, need_h / h)
-    return images.resized(max(2, int(round(w * s))), max(2, int(round(h * s))))
+    return max(2, int(round(w * s))), max(2, int(round(h * s)))
+
+
+def images_for_output(images: SceneImages, size: tuple[int, int], window: Sequence[float]) -> SceneImages:
+    """The scene's images resampled (area filter) to the resolution the output needs, never up."""
+    res = output_resolution(images.size, size, window)
+    return images if res is None else images.resized(*res)
 
 
 def loop_times(seconds: float, fps: float) -> np.ndarray:
@@ -71,6 +78,51 @@ def loop_times(seconds: float, fps: float) -> np.ndarray:
     if n < 2:
         raise InputError(f"a loop needs at least 2 frames; {seconds} s at {fps} fps gives {n}")
     return np.arange(n) * (seconds / n)
+
+
+#: Frames rendered ahead per frame thread (parallel_frames).
+FRAMES_AHEAD = 2
+
+
+def parallel_frames(render: Callable[[int], np.ndarray], n: int, workers: int | None = None) -> Iterator[np.ndarray]:
+    """render(k) for k = 0 .. n-1, yielded in order, computed by ``workers`` threads (default:
+    numba's thread count) that each render whole frames on one core.
+
+    A frame's kernels are a dozen short parallel regions; while the video encoder (another
+    process) takes CPU too, a region waits for its slowest thread, and the renderer's two
+    threads used 35 % more CPU per frame than one thread (docs/TIMELAPSE.md, 2026-12-16 H16).
+    Frames side by side need no such waiting. The kernels release the GIL (nogil). Frame 0 is
+    rendered first in this thread, with numba's own threads (it loads the kernels and starts
+    numba's threading layer); with one thread, n < 3 or numba's 'workqueue' layer (not safe for
+    launches from several threads) every frame is rendered here, one after the other. The
+    frames are the same either way (each is computed by the same code on its own)."""
+    import numba
+
+    if n <= 0:
+        return
+    w = numba.get_num_threads() if workers is None else int(workers)
+    yield render(0)
+    if w < 2 or n < 3 or numba.threading_layer() == "workqueue":
+        for k in range(1, n):
+            yield render(k)
+        return
+    from collections import deque
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .frames import single_threaded_renders
+
+    with ThreadPoolExecutor(w, initializer=single_threaded_renders, thread_name_prefix="stillwave-frame") as pool:
+        pending: deque = deque()
+        nxt = 1
+        try:
+            while nxt < n or pending:
+                while nxt < n and len(pending) < FRAMES_AHEAD * w:
+                    pending.append(pool.submit(render, nxt))
+                    nxt += 1
+                yield pending.popleft().result()
+        finally:
+            for f in pending:
+                f.cancel()
 
 
 def iter_loop_frames(
@@ -86,8 +138,11 @@ def iter_loop_frames(
     window = fit_window(images.size, size)
     imgs = images_for_output(images, size, window)
     st = replace(settings, loop_seconds=float(seconds))
-    for t in loop_times(seconds, fps):
-        yield render_frame(imgs, params, float(t), size=size, window=window, settings=st, balls=balls)
+    times = loop_times(seconds, fps)
+    # frame 0 (rendered first, alone) fills imgs' resampled-photo cache that every frame reads
+    yield from parallel_frames(
+        lambda k: render_frame(imgs, params, float(times[k]), size=size, window=window, settings=st, balls=balls),
+        len(times))
 
 
 #: Quantiser of the frames on either side of the loop's wrap in an .mp4 (mp4_loop_params).
@@ -144,10 +199,7 @@ def write_video(
             )
             writer.send(None)
             try:
-                for i, f in enumerate(frames):
-                    writer.send(np.ascontiguousarray(f))
-                    if progress:
-                        progress(i)
+                _feed_encoder(writer, frames, progress)
             finally:
                 writer.close()
         else:
@@ -164,6 +216,54 @@ def write_video(
                 pal[0].save(tmp, format="GIF", save_all=True, append_images=pal[1:], duration=duration, loop=0, disposal=1)
             else:
                 ims[0].save(tmp, format="WEBP", save_all=True, append_images=ims[1:], duration=duration, loop=0, quality=85)
+
+
+#: Frames rendered ahead of the encoder's pipe (each 3 W H bytes).
+ENCODER_QUEUE = 2
+
+
+def _feed_encoder(writer, frames: Iterator[np.ndarray], progress: Callable[[int], None] | None) -> None:
+    """Send the frames to the encoder's pipe from a second thread, so that the next frame renders
+    while one is being written (a pipe write of a frame took ~5 ms per 640x360 frame, 5 % of
+    a frame's time, with the renderer's threads idle; the write releases the GIL). The frames
+    reach the encoder in order; an error or an interrupt in either thread stops both and is
+    raised here (write_video's atomic_path then leaves nothing behind)."""
+    import queue
+    import threading
+
+    q: "queue.Queue" = queue.Queue(maxsize=ENCODER_QUEUE)
+    stop = threading.Event()
+    failed: list[BaseException] = []
+    done = object()
+
+    def send() -> None:
+        try:
+            while True:
+                f = q.get()
+                if f is done:
+                    return
+                if not failed:
+                    writer.send(f)
+        except BaseException as e:  # noqa: BLE001 - handed to the main thread
+            failed.append(e)
+            stop.set()
+            while q.get() is not done:  # keep draining: the main thread must never block on put
+                pass
+
+    th = threading.Thread(target=send, name="stillwave-encoder", daemon=True)
+    th.start()
+    try:
+        for i, f in enumerate(frames):
+            if stop.is_set():
+                break
+            q.put(np.ascontiguousarray(f))
+            if progress:
+                progress(i)
+    finally:
+        q.put(done)
+        th.join()
+    if failed:
+        raise failed[0]
 
 
 def write_still(path: str | os.PathLike, frame: np.ndarray) -> None:

@@ -309,16 +309,16 @@ def _base_scene(photo: Path, out: Path, s: TimelapseSettings, say, times):
     return scene
 
 
-def _colour_map(scene, look: Look, refs: dict, s: TimelapseSettings, index: int):
+def _colour_map(photo: np.ndarray, look: Look, refs: dict, s: TimelapseSettings, index: int):
     """Look ``index``'s colour map (a function of an image; None for the photo itself), estimated
-    on the scene's photo: it recolours the photo and, with ``textures='map'``, look 0's texture."""
+    on the scene's ``photo``: it recolours the photo and, with ``textures='map'``, look 0's texture."""
     from .transfer import linear_map, preset_map
 
     if look.kind == "photo":
         return None
     if look.kind == "ref":
-        return linear_map(scene.photo(), refs[look.source], method=s.transfer, seed=s.seed + index)
-    return preset_map(scene.photo(), look.source)
+        return linear_map(photo, refs[look.source], method=s.transfer, seed=s.seed + index)
+    return preset_map(photo, look.source)
 
 
 def _look_scene(scene, index: int):
@@ -350,9 +350,11 @@ def _fit_looks(scene, looks: list[Look], refs: dict, s: TimelapseSettings, say, 
     fitted: list[Params] = []
     mask = scene.mask()
     rs = ReflectSettings() if s.reflect_work_size is None else ReflectSettings(work_size=s.reflect_work_size)
+    base: dict[str, np.ndarray] = {}  # look 0's photo and texture, read once for every look's colour map
     for i, look in enumerate(looks):
         say(f"[look {i + 1}/{len(looks)}] {look.name}" + (f" ({look.kind} {look.source})" if look.kind != "photo" else ""))
         t = time.perf_counter()
+        made = {}  # this look's photo and texture as written now (set_look needs not read them back)
         if i == 0:
             work = scene
         else:
@@ -362,10 +364,16 @@ def _fit_looks(scene, looks: list[Look], refs: dict, s: TimelapseSettings, say, 
                     and made_from == f"{look.kind}:{look.source}"):  # not a look of another --ref / --preset
                 work = Scene.open(d)
             else:
-                cmap = _colour_map(scene, look, refs, s, i)
-                work = _new_look_scene(scene, i, cmap(scene.photo()), mask)
+                if "photo" not in base:
+                    base["photo"] = scene.photo()
+                cmap = _colour_map(base["photo"], look, refs, s, i)
+                made["photo"] = cmap(base["photo"])
+                work = _new_look_scene(scene, i, made["photo"], mask)
                 if s.textures == "map":  # look 0's texture moved by the map that moved the photo
-                    work.set_reflection(cmap(scene.reflection()), source=f"look 0's texture, colour map of look {i}")
+                    if "reflection" not in base:
+                        base["reflection"] = scene.reflection()
+                    made["reflection"] = cmap(base["reflection"])
+                    work.set_reflection(made["reflection"], source=f"look 0's texture, colour map of look {i}")
                     work = Scene.open(work.root)
         times[f"recolor.{i}"] = time.perf_counter() - t
         t = time.perf_counter()
@@ -385,7 +393,9 @@ def _fit_looks(scene, looks: list[Look], refs: dict, s: TimelapseSettings, say, 
         work = Scene.open(work.root)
         if work.root != scene.root:
             scene = Scene.open(scene.root)
-            scene.set_look(i, photo=work.photo(), reflection=work.reflection(), source=f"{look.kind}:{look.source}")
+            photo = made["photo"] if "photo" in made else work.photo()
+            refl = made["reflection"] if "reflection" in made and s.textures == "map" else work.reflection()
+            scene.set_look(i, photo=photo, reflection=refl, source=f"{look.kind}:{look.source}")
         p = work.params()[0]
         if i == 0 and scene.looks and "fitted" in scene.looks[0]:
             # an earlier run's time-lapse replaced the scene's own set by the median: its own fit
