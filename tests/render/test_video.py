@@ -103,3 +103,43 @@ def test_encoded_wrap_is_as_smooth_as_any_step(tmp_path, make_synthetic_scene, e
     ratio = e[-1] / np.median(e[:-1])
     print(f"{ext}: wrap step {e[-1]:.3f}, median step {np.median(e[:-1]):.3f} levels, ratio {ratio:.3f}")
     assert ratio <= 1.1
+
+
+def test_frames_side_by_side_are_the_frames_one_by_one(make_synthetic_scene):
+    """video.parallel_frames: frames rendered by two threads (one core each) come out in order
+    and are the frames rendered one after the other, bit for bit (the tabulated spectrum and the
+    scratch buffers are per thread)."""
+    from stillwave.params import Params
+    from stillwave.render import RenderSettings, SceneImages, render_frame
+    from stillwave.render.video import loop_times, parallel_frames
+
+    photo, mask, refl = make_synthetic_scene(96, 54, shore=0.5)
+    imgs = SceneImages.from_arrays(photo, mask, refl)
+    rs = RenderSettings(grid=64, loop_seconds=2.0)
+    p = Params(windspeed=9.0, height=8.0, angle=80.0)
+    times = loop_times(2.0, 6)
+
+    def one(k):
+        return render_frame(imgs, p, float(times[k]), size=(96, 54), settings=rs)
+
+    serial = [one(k) for k in range(len(times))]
+    side = list(parallel_frames(one, len(times), workers=2))
+    assert len(side) == len(serial) == 12
+    assert all(np.array_equal(a, b) for a, b in zip(side, serial))
+    assert not all(np.array_equal(serial[0], f) for f in serial[1:])  # the waves move: the order is tested
+
+
+def test_a_failing_frame_stops_the_video_and_leaves_no_file(tmp_path):
+    """An error while frames render side by side reaches the caller; write_video leaves nothing."""
+    from stillwave.render.video import parallel_frames, write_video
+
+    def one(k):
+        if k == 7:
+            raise RuntimeError("frame 7 failed")
+        return np.full((32, 48, 3), k * 10, np.uint8)
+
+    out = tmp_path / "v.mp4"
+    with pytest.raises(RuntimeError, match="frame 7"):
+        write_video(out, parallel_frames(one, 20, workers=2), size=(48, 32), fps=10, n_frames=20)
+    assert not out.exists() and not list(tmp_path.iterdir())
+    assert [int(f[0, 0, 0]) for f in parallel_frames(one, 7, workers=2)] == [k * 10 for k in range(7)]
