@@ -105,3 +105,26 @@ def test_reeds_and_posts_stand_in_the_water_as_dry_strokes():
             # thin strokes: most columns of the cut hold few of its pixels' width in a row
             assert cut.sum() < 0.3 * (base == 1).sum()
     assert n_cut > 50
+
+
+def test_dry_foreground_lies_in_front_of_the_water():
+    """--foreground: a bank or pier between the camera and the water, labelled dry, always
+    leaving some water behind it; foreground=0 is the same random stream as before."""
+    sky = np.random.default_rng(3).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    plain = make_composite(sky, np.random.default_rng(5), 128)
+    off = make_composite(sky, np.random.default_rng(5), 128, foreground=0.0)
+    assert np.array_equal(plain[0], off[0]) and np.array_equal(plain[1], off[1])
+    n_front = 0
+    for seed in range(5, 13):
+        img, lab = make_composite(sky, np.random.default_rng(seed), 128, foreground=1.0)
+        base = make_composite(sky, np.random.default_rng(seed), 128)[1]
+        assert not ((base == 0) & (lab == 1)).any()  # nothing dry became water
+        if ((base == 1) & (lab == 0)).any():
+            assert (lab == 1).sum() >= 0.03 * lab.size  # water is left behind the foreground
+            # in front: in some column, dry ground lies below water (a second shoreline)
+            below = (lab == 0) & (np.cumsum(lab == 1, axis=0) > 0)
+            front = below & (base == 1)
+            assert front.any()
+            n_front += int(front.sum())
+            assert not np.array_equal(img, make_composite(sky, np.random.default_rng(seed), 128)[0])
+    assert n_front > 0.05 * 128 * 128

@@ -142,13 +142,15 @@ def _shoreline(rng: np.random.Generator, w: int, top: float, bottom: float, h: i
 
 def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *, objects: np.ndarray | None = None,
                    sky_water: np.ndarray | None = None, settings=None, haze: float = 0.0,
-                   recolour: float = 0.0, posts: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                   recolour: float = 0.0, posts: float = 0.0, foreground: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore;
     sky_water: (h, w) uint8, the original model's water probability (255 = 1) on it: the
     photo's own water, where it shows above the new shoreline, is labelled IGNORE (not "dry").
     haze / recolour: probabilities of the dry-land augmentations (`augment_dry`; 0: none,
     and the random stream is then exactly the one without them); posts: probability of reeds
-    and posts standing in the water (`_paste_posts`; 0: none, the same stream).
+    and posts standing in the water (`_paste_posts`; 0: none, the same stream); foreground:
+    probability of dry ground in front of the water (`_paste_foreground`: a beach, bank or
+    pier between the camera and the water; 0: none, the same stream).
     -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not, IGNORE)."""
     from stillwave.render import RenderSettings, SceneImages, render_frame
 
@@ -192,6 +194,8 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
         img, label = _paste_objects(img, label, objects, rng)
     if posts > 0 and rng.random() < posts:
         img, label = _paste_posts(img, label, shore, frame, rng)
+    if foreground > 0 and rng.random() < foreground:
+        img, label = _paste_foreground(img, label, shore, objects if objects is not None else frame, rng)
     if wcrop is not None:
         wf = cv2.resize(np.ascontiguousarray(wcrop), (W, H), interpolation=cv2.INTER_LINEAR)
         dry = ~is_water(mask)
@@ -252,6 +256,76 @@ def _paste_posts(img, label, shore, frame, rng):
         on = tmp > 0
         img[on] = np.clip(c + rng.normal(0, 8, 3), 0, 255).astype(np.uint8)
         label[on & (label != IGNORE)] = 0
+    return img, label
+
+
+def _paste_foreground(img, label, shore, src, rng):
+    """Dry ground between the camera and the water (issue 15: the pier boards of BytheWater
+    and ColdRipple, the pebble beach of EveningGlow, the sand of a beach were all called water,
+    because every other composite has water from its shoreline down to the frame's bottom).
+    Either a bank across the bottom (beach, meadow, shingle: a second, nearer shoreline) or a
+    pier (a trapezoid from the bottom edge narrowing towards the far shore, often planked).
+    Its texture is the lower part of another photo (mostly ground) seen in perspective, now and
+    then defocused (a near foreground out of the depth of field) or made flat and grey like
+    weathered boards; labelled not-water. Nothing of it is mirrored: it stands in front."""
+    img, label = img.copy(), label.copy()
+    H, W = label.shape
+    sh, sw = src.shape[:2]
+    # The texture: a strip from the lower half of the source photo, stretched onto a ground
+    # plane seen from above it (the strip's far edge narrow, its near edge the full width).
+    y0 = int(rng.uniform(0.45, 0.8) * sh)
+    y1 = min(sh, y0 + max(8, int(rng.uniform(0.15, 0.5) * sh)))
+    tex = src[y0:y1].astype(np.float32)
+    planks = rng.random() < 0.4
+    if planks:  # boards: grey-brown, with dark gaps along the strip (they converge in perspective)
+        g = tex.mean(2, keepdims=True)
+        tint = np.array([rng.uniform(0.8, 1.2), rng.uniform(0.75, 1.05), rng.uniform(0.55, 0.95)], np.float32)
+        tex = (0.4 * tex + 0.6 * g) * tint
+        n = int(rng.integers(4, 16))
+        xs = np.sort(rng.uniform(0, tex.shape[1], n)).astype(int)
+        for x in xs:
+            tex[:, max(0, x - 1) : x + 2] *= rng.uniform(0.15, 0.5)
+    tex = np.clip(tex * rng.uniform(0.6, 1.3), 0, 255).astype(np.uint8)
+    th, tw = tex.shape[:2]
+    rows = np.arange(H)[:, None]
+    cols = np.arange(W)[None, :]
+    water = label == 1
+    if rng.random() < 0.65:  # a bank: its top edge a second shoreline below the first
+        x = np.linspace(0, 1, W)
+        t = rng.uniform(0.25, 0.8)
+        edge = shore + t * (H - shore) + rng.uniform(-0.1, 0.1) * H * (x - 0.5)
+        for _ in range(rng.integers(1, 4)):
+            f = rng.uniform(0.5, 5)
+            edge = edge + rng.uniform(0, 0.04) * H / math.sqrt(f) * np.sin(2 * math.pi * f * x + rng.uniform(0, 6.3))
+        edge = np.clip(edge + np.cumsum(rng.normal(0, 0.3, W)), shore + 0.08 * (H - shore), H - 2)
+        region = rows >= edge[None, :]
+        top = float(edge.min())
+        dst = np.float32([[0, top], [W - 1, top], [W - 1 + 0.5 * W, H - 1], [-0.5 * W, H - 1]])
+    else:  # a pier: from the bottom edge towards a point on the water
+        vx = rng.uniform(0.2, 0.8) * W
+        far = float(shore[int(np.clip(vx, 0, W - 1))])
+        vy = far + rng.uniform(0.05, 0.6) * (H - far)
+        half_far = rng.uniform(0.005, 0.08) * W
+        cx = vx + rng.uniform(-0.4, 0.4) * W
+        half_near = rng.uniform(0.25, 1.2) * W
+        u = np.clip((rows - vy) / max(1.0, H - 1 - vy), 0, 1)
+        centre = vx + (cx - vx) * u
+        half = half_far + (half_near - half_far) * u
+        region = (rows >= vy) & (np.abs(cols - centre) <= half)
+        dst = np.float32([[vx - half_far, vy], [vx + half_far, vy], [cx + half_near, H - 1], [cx - half_near, H - 1]])
+    region &= water | (label == IGNORE)
+    if region.sum() < 0.02 * H * W or (water & ~region).sum() < 0.03 * H * W:
+        return img, label
+    srcq = np.float32([[0, 0], [tw - 1, 0], [tw - 1, th - 1], [0, th - 1]])
+    warped = cv2.warpPerspective(tex, cv2.getPerspectiveTransform(srcq, dst), (W, H), flags=cv2.INTER_LINEAR,
+                                 borderMode=cv2.BORDER_REFLECT)
+    if rng.random() < 0.35:  # defocused near ground
+        k = int(rng.integers(1, 4)) * 2 + 1
+        warped = cv2.GaussianBlur(warped, (k, k), 0)
+    # A soft edge of one pixel, so the seam is not a hard aliasing line.
+    a = cv2.GaussianBlur(region.astype(np.float32), (3, 3), 0)[..., None]
+    img = np.clip(img.astype(np.float32) * (1 - a) + warped.astype(np.float32) * a + 0.5, 0, 255).astype(np.uint8)
+    label[region] = 0
     return img, label
 
 

@@ -108,7 +108,8 @@ def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 7
 
 # --- stage 2: composites ---------------------------------------------------------------------
 def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size: int, seed: int,
-                    water: dict[str, np.ndarray], haze: float = 0.0, recolour: float = 0.0, posts: float = 0.0) -> list[Path]:
+                    water: dict[str, np.ndarray], haze: float = 0.0, recolour: float = 0.0, posts: float = 0.0,
+                    foreground: float = 0.0) -> list[Path]:
     from .data import load_small, make_composite
 
     out_dir = cache / f"synth_{split}"
@@ -125,7 +126,7 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
             k = int(rng.integers(len(skies)))
             obj = skies[int(rng.integers(len(skies)))]
             img, lab = make_composite(skies[k], rng, size, objects=obj, sky_water=water[str(photos[k])], haze=haze,
-                                      recolour=recolour, posts=posts)
+                                      recolour=recolour, posts=posts, foreground=foreground)
             _save_npz(f, image=img, label=lab)
             if i % 50 == 0:
                 _log(f"composite {split} {i}/{n} ({time.time() - t0:.0f} s)")
@@ -424,6 +425,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--haze", type=float, default=0.6, help="share of the --augmented composites with haze")
     ap.add_argument("--recolour", type=float, default=0.4, help="share of the --augmented composites recoloured")
     ap.add_argument("--posts", type=float, default=0.0, help="share of the --augmented composites with reeds and posts in the water")
+    ap.add_argument("--foreground-n", type=int, default=0,
+                    help="more training composites (new seeds, --haze/--recolour/--posts as the augmented ones) of "
+                         "which a share --foreground has dry ground in front of the water (a beach, bank or pier)")
+    ap.add_argument("--foreground", type=float, default=0.5,
+                    help="share of the --foreground-n composites with dry ground in front of the water")
     ap.add_argument("--mine", type=int, default=0,
                     help="hard-example mining: N candidate composites (half plain, half with --haze, new seeds), scored by --mine-weights")
     ap.add_argument("--mine-keep", type=int, default=300, help="mining: how many of the hardest candidates to train on")
@@ -476,6 +482,10 @@ def main(argv: list[str] | None = None) -> int:
             synth += make_composites(a.cache, f"augmented_h{a.haze:g}_r{a.recolour:g}" + (f"_p{a.posts:g}" if a.posts else ""),
                                      a.augmented, syn_src, size=a.size, seed=a.seed + 2000,
                                      water=water, haze=a.haze, recolour=a.recolour, posts=a.posts)
+        if a.foreground_n:
+            synth += make_composites(a.cache, f"foreground{a.foreground:g}_h{a.haze:g}_r{a.recolour:g}_p{a.posts:g}",
+                                     a.foreground_n, syn_src, size=a.size, seed=a.seed + 5000, water=water, haze=a.haze,
+                                     recolour=a.recolour, posts=a.posts, foreground=a.foreground)
         if a.mine:
             from stillwave.segment.build import build_water
             from stillwave.segment.infer import NetPredictor
@@ -497,7 +507,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.stage in ("all", "export", "train"):
         export(a.cache, a.out, argv, {"real_photos": len(train_src), "composite_sky_photos": len(syn_src),
                                       "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic,
-                                      "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "posts": a.posts, "crop": a.crop,
+                                      "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "posts": a.posts,
+                                      **({"foreground": {"composites": a.foreground_n, "share": a.foreground,
+                                                         "seed": a.seed + 5000}} if a.foreground_n else {}),
+                                      "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
                                       "threads": 1, "commit": start_commit, "arch": a.arch, "l2sp": a.l2sp,
                                       "average_start": (a.tflite, a.average_start) if a.average_start else None,
