@@ -128,3 +128,16 @@ def test_dry_foreground_lies_in_front_of_the_water():
             n_front += int(front.sum())
             assert not np.array_equal(img, make_composite(sky, np.random.default_rng(seed), 128)[0])
     assert n_front > 0.05 * 128 * 128
+
+
+def test_calm_water_changes_only_the_waves():
+    """--calm: low wind and chop; the label (where the water is) stays the same, the rendered
+    water changes; calm=0 is the same random stream as before."""
+    sky = np.random.default_rng(4).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    plain = make_composite(sky, np.random.default_rng(8), 96)
+    off = make_composite(sky, np.random.default_rng(8), 96, calm=0.0)
+    assert np.array_equal(plain[0], off[0]) and np.array_equal(plain[1], off[1])
+    calm = make_composite(sky, np.random.default_rng(8), 96, calm=1.0)
+    water = plain[1] == 1
+    assert water.any() and not np.array_equal(plain[0][water], calm[0][water])
+    assert np.array_equal(plain[1], calm[1])  # the same shoreline: only the waves differ

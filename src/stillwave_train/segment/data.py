@@ -142,7 +142,8 @@ def _shoreline(rng: np.random.Generator, w: int, top: float, bottom: float, h: i
 
 def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *, objects: np.ndarray | None = None,
                    sky_water: np.ndarray | None = None, settings=None, haze: float = 0.0,
-                   recolour: float = 0.0, posts: float = 0.0, foreground: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                   recolour: float = 0.0, posts: float = 0.0, foreground: float = 0.0,
+                   calm: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore;
     sky_water: (h, w) uint8, the original model's water probability (255 = 1) on it: the
     photo's own water, where it shows above the new shoreline, is labelled IGNORE (not "dry").
@@ -150,7 +151,8 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     and the random stream is then exactly the one without them); posts: probability of reeds
     and posts standing in the water (`_paste_posts`; 0: none, the same stream); foreground:
     probability of dry ground in front of the water (`_paste_foreground`: a beach, bank or
-    pier between the camera and the water; 0: none, the same stream).
+    pier between the camera and the water; 0: none, the same stream); calm: probability of
+    still water (low wind and chop: a near-exact mirror of the shore; 0: none, the same stream).
     -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not, IGNORE)."""
     from stillwave.render import RenderSettings, SceneImages, render_frame
 
@@ -186,6 +188,10 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     src_r = np.clip(2 * shore[None, :] - rows - 1, 0, H - 1).astype(np.int64)
     refl = frame[src_r, np.arange(W)[None, :]]
     params = random_params(rng, angle=angle).replace(fov=fov)
+    if calm > 0 and rng.random() < calm:
+        # Calm water (issue 15: a fine-tune called the mirror image of land in a still lake
+        # dry): little wind, little chop, so the reflection is a near-exact mirror.
+        params = params.replace(windspeed=float(rng.uniform(1.5, 3.5)), choppiness=float(rng.uniform(0.0, 0.6)))
     st = settings or RenderSettings(grid=256, seed=int(rng.integers(1 << 30)), march_steps=24)
     img = render_frame(SceneImages.from_arrays(frame, mask, refl), params, float(rng.uniform(0, 8)), size=(W, H),
                        settings=st)

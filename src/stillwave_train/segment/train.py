@@ -109,7 +109,7 @@ def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 7
 # --- stage 2: composites ---------------------------------------------------------------------
 def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size: int, seed: int,
                     water: dict[str, np.ndarray], haze: float = 0.0, recolour: float = 0.0, posts: float = 0.0,
-                    foreground: float = 0.0) -> list[Path]:
+                    foreground: float = 0.0, calm: float = 0.0) -> list[Path]:
     from .data import load_small, make_composite
 
     out_dir = cache / f"synth_{split}"
@@ -126,7 +126,7 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
             k = int(rng.integers(len(skies)))
             obj = skies[int(rng.integers(len(skies)))]
             img, lab = make_composite(skies[k], rng, size, objects=obj, sky_water=water[str(photos[k])], haze=haze,
-                                      recolour=recolour, posts=posts, foreground=foreground)
+                                      recolour=recolour, posts=posts, foreground=foreground, calm=calm)
             _save_npz(f, image=img, label=lab)
             if i % 50 == 0:
                 _log(f"composite {split} {i}/{n} ({time.time() - t0:.0f} s)")
@@ -430,6 +430,9 @@ def main(argv: list[str] | None = None) -> int:
                          "which a share --foreground has dry ground in front of the water (a beach, bank or pier)")
     ap.add_argument("--foreground", type=float, default=0.5,
                     help="share of the --foreground-n composites with dry ground in front of the water")
+    ap.add_argument("--calm", type=float, default=0.0,
+                    help="share of the --foreground-n composites with still water (wind 1.5-3.5 m/s, little chop: "
+                         "a near-exact mirror of the shore)")
     ap.add_argument("--mine", type=int, default=0,
                     help="hard-example mining: N candidate composites (half plain, half with --haze, new seeds), scored by --mine-weights")
     ap.add_argument("--mine-keep", type=int, default=300, help="mining: how many of the hardest candidates to train on")
@@ -483,9 +486,9 @@ def main(argv: list[str] | None = None) -> int:
                                      a.augmented, syn_src, size=a.size, seed=a.seed + 2000,
                                      water=water, haze=a.haze, recolour=a.recolour, posts=a.posts)
         if a.foreground_n:
-            synth += make_composites(a.cache, f"foreground{a.foreground:g}_h{a.haze:g}_r{a.recolour:g}_p{a.posts:g}",
+            synth += make_composites(a.cache, f"foreground{a.foreground:g}_c{a.calm:g}_h{a.haze:g}_r{a.recolour:g}_p{a.posts:g}",
                                      a.foreground_n, syn_src, size=a.size, seed=a.seed + 5000, water=water, haze=a.haze,
-                                     recolour=a.recolour, posts=a.posts, foreground=a.foreground)
+                                     recolour=a.recolour, posts=a.posts, foreground=a.foreground, calm=a.calm)
         if a.mine:
             from stillwave.segment.build import build_water
             from stillwave.segment.infer import NetPredictor
@@ -508,7 +511,7 @@ def main(argv: list[str] | None = None) -> int:
         export(a.cache, a.out, argv, {"real_photos": len(train_src), "composite_sky_photos": len(syn_src),
                                       "heldout_sky_photos": [str(p) for p in held_src], "synthetic": a.synthetic,
                                       "augmented": a.augmented, "haze": a.haze, "recolour": a.recolour, "posts": a.posts,
-                                      **({"foreground": {"composites": a.foreground_n, "share": a.foreground,
+                                      **({"foreground": {"composites": a.foreground_n, "share": a.foreground, "calm": a.calm,
                                                          "seed": a.seed + 5000}} if a.foreground_n else {}),
                                       "crop": a.crop,
                                       "batch": a.batch, "lr": a.lr, "freeze_blocks": a.freeze_blocks,
