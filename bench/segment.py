@@ -279,7 +279,8 @@ def main() -> int:
         res["authors_masks"] = "the paper authors' own masks, ../shared/authors-demo (evaluation only)"
     else:
         res["iou_authors_mean"] = res["iou_authors_min"] = None
-        res["iou_authors_skipped"] = f"{AUTHORS.resolve()} is not here (the development share only): no authors' masks"
+        res["iou_authors_skipped"] = ("--skip-photos" if a.skip_photos else
+                                      f"{AUTHORS.resolve()} is not here (the development share only): no authors' masks")
     res["n_synthetic"] = len(comps)
     if TFLITE.is_file() and not a.skip_baseline:
         base = score(build_water_from_tflite(TFLITE), comps, photos, authors, st)
