@@ -141,3 +141,23 @@ def test_calm_water_changes_only_the_waves():
     water = plain[1] == 1
     assert water.any() and not np.array_equal(plain[0][water], calm[0][water])
     assert np.array_equal(plain[1], calm[1])  # the same shoreline: only the waves differ
+
+
+def test_foreground_texture_only_from_what_the_teacher_calls_dry():
+    """A texture strip the teacher calls water gives no foreground (a lake pasted as "dry
+    ground" would teach the network to call real water in front dry)."""
+    sky = np.random.default_rng(3).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    obj = np.random.default_rng(9).integers(0, 255, (180, 240, 3), dtype=np.uint8)
+    wet, dry = np.full(obj.shape[:2], 255, np.uint8), np.zeros(obj.shape[:2], np.uint8)
+    n_dry = n_fg = 0
+    for seed in range(5, 13):
+        base = make_composite(sky, np.random.default_rng(seed), 128, objects=obj, foreground=1.0)
+        with_dry = make_composite(sky, np.random.default_rng(seed), 128, objects=obj, foreground=1.0, objects_water=dry)
+        assert np.array_equal(base[1], with_dry[1]) and np.array_equal(base[0], with_dry[0])
+        n_dry += int((with_dry[1] == 0).sum())
+        with_wet = make_composite(sky, np.random.default_rng(seed), 128, objects=obj, foreground=1.0, objects_water=wet)
+        no_fg = make_composite(sky, np.random.default_rng(seed), 128, objects=obj)
+        # no ground in front: the composite without a foreground (nothing draws after it)
+        assert np.array_equal(with_wet[0], no_fg[0]) and np.array_equal(with_wet[1], no_fg[1])
+        n_fg += int(not np.array_equal(base[1], no_fg[1]))
+    assert n_dry > 0 and n_fg >= 4  # most seeds do get a foreground when the strip is dry

@@ -143,7 +143,7 @@ def _shoreline(rng: np.random.Generator, w: int, top: float, bottom: float, h: i
 def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *, objects: np.ndarray | None = None,
                    sky_water: np.ndarray | None = None, settings=None, haze: float = 0.0,
                    recolour: float = 0.0, posts: float = 0.0, foreground: float = 0.0,
-                   calm: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                   calm: float = 0.0, objects_water: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """One synthetic training pair. sky: (h, w, 3) uint8, a real photo for the sky and shore;
     sky_water: (h, w) uint8, the original model's water probability (255 = 1) on it: the
     photo's own water, where it shows above the new shoreline, is labelled IGNORE (not "dry").
@@ -152,7 +152,9 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     and posts standing in the water (`_paste_posts`; 0: none, the same stream); foreground:
     probability of dry ground in front of the water (`_paste_foreground`: a beach, bank or
     pier between the camera and the water; 0: none, the same stream); calm: probability of
-    still water (low wind and chop: a near-exact mirror of the shore; 0: none, the same stream).
+    still water (low wind and chop: a near-exact mirror of the shore; 0: none, the same stream);
+    objects_water: the teacher's water probability on `objects` (uint8, as sky_water): the
+    foreground's texture is then taken only from a strip the teacher calls dry.
     -> (image (size, size, 3) uint8 sRGB, label (size, size) uint8: 1 water, 0 not, IGNORE)."""
     from stillwave.render import RenderSettings, SceneImages, render_frame
 
@@ -201,7 +203,10 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     if posts > 0 and rng.random() < posts:
         img, label = _paste_posts(img, label, shore, frame, rng)
     if foreground > 0 and rng.random() < foreground:
-        img, label = _paste_foreground(img, label, shore, objects if objects is not None else frame, rng)
+        if objects is not None:
+            img, label = _paste_foreground(img, label, shore, objects, rng, src_water=objects_water)
+        else:
+            img, label = _paste_foreground(img, label, shore, frame, rng)
     if wcrop is not None:
         wf = cv2.resize(np.ascontiguousarray(wcrop), (W, H), interpolation=cv2.INTER_LINEAR)
         dry = ~is_water(mask)
@@ -265,7 +270,7 @@ def _paste_posts(img, label, shore, frame, rng):
     return img, label
 
 
-def _paste_foreground(img, label, shore, src, rng):
+def _paste_foreground(img, label, shore, src, rng, src_water=None):
     """Dry ground between the camera and the water (issue 15: the pier boards of BytheWater
     and ColdRipple, the pebble beach of EveningGlow, the sand of a beach were all called water,
     because every other composite has water from its shoreline down to the frame's bottom).
@@ -273,7 +278,10 @@ def _paste_foreground(img, label, shore, src, rng):
     pier (a trapezoid from the bottom edge narrowing towards the far shore, often planked).
     Its texture is the lower part of another photo (mostly ground) seen in perspective, now and
     then defocused (a near foreground out of the depth of field) or made flat and grey like
-    weathered boards; labelled not-water. Nothing of it is mirrored: it stands in front."""
+    weathered boards; labelled not-water. Nothing of it is mirrored: it stands in front.
+    src_water (the teacher's P(water) on src, uint8): the strip must be dry by it (under 2% of
+    its pixels at P >= 0.1), else there is no foreground: a photo's own lake pasted as "dry
+    ground" taught the first run with foregrounds (f1) to call real water in front dry."""
     img, label = img.copy(), label.copy()
     H, W = label.shape
     sh, sw = src.shape[:2]
@@ -281,6 +289,10 @@ def _paste_foreground(img, label, shore, src, rng):
     # plane seen from above it (the strip's far edge narrow, its near edge the full width).
     y0 = int(rng.uniform(0.45, 0.8) * sh)
     y1 = min(sh, y0 + max(8, int(rng.uniform(0.15, 0.5) * sh)))
+    if src_water is not None:
+        wet = cv2.resize(np.ascontiguousarray(src_water), (sw, sh), interpolation=cv2.INTER_LINEAR)[y0:y1] >= 26
+        if wet.mean() > 0.02:
+            return img, label
     tex = src[y0:y1].astype(np.float32)
     planks = rng.random() < 0.4
     if planks:  # boards: grey-brown, with dark gaps along the strip (they converge in perspective)

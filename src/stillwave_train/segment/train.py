@@ -124,8 +124,13 @@ def make_composites(cache: Path, split: str, n: int, photos: list[Path], *, size
                 skies = [load_small(p, 768) for p in photos]
             rng = np.random.default_rng([seed, i])
             k = int(rng.integers(len(skies)))
-            obj = skies[int(rng.integers(len(skies)))]
+            j = int(rng.integers(len(skies)))
+            obj = skies[j]
+            # The foreground's texture (--foreground) only from what the teacher calls dry; the
+            # plain and augmented composites of earlier runs are unchanged (foreground 0).
+            obj_water = water[str(photos[j])] if foreground > 0 else None
             img, lab = make_composite(skies[k], rng, size, objects=obj, sky_water=water[str(photos[k])], haze=haze,
+                                      objects_water=obj_water,
                                       recolour=recolour, posts=posts, foreground=foreground, calm=calm)
             _save_npz(f, image=img, label=lab)
             if i % 50 == 0:
@@ -486,7 +491,9 @@ def main(argv: list[str] | None = None) -> int:
                                      a.augmented, syn_src, size=a.size, seed=a.seed + 2000,
                                      water=water, haze=a.haze, recolour=a.recolour, posts=a.posts)
         if a.foreground_n:
-            synth += make_composites(a.cache, f"foreground{a.foreground:g}_c{a.calm:g}_h{a.haze:g}_r{a.recolour:g}_p{a.posts:g}",
+            # "_dry": the foreground textures are filtered by the teacher's map (after run f1, whose
+            # cache folder has no suffix and pasted water as dry ground).
+            synth += make_composites(a.cache, f"foreground{a.foreground:g}_c{a.calm:g}_h{a.haze:g}_r{a.recolour:g}_p{a.posts:g}_dry",
                                      a.foreground_n, syn_src, size=a.size, seed=a.seed + 5000, water=water, haze=a.haze,
                                      recolour=a.recolour, posts=a.posts, foreground=a.foreground, calm=a.calm)
         if a.mine:
