@@ -105,3 +105,59 @@ def test_reeds_and_posts_stand_in_the_water_as_dry_strokes():
             # thin strokes: most columns of the cut hold few of its pixels' width in a row
             assert cut.sum() < 0.3 * (base == 1).sum()
     assert n_cut > 50
+
+
+def test_dry_foreground_lies_in_front_of_the_water():
+    """--foreground: a bank or pier between the camera and the water, labelled dry, always
+    leaving some water behind it; foreground=0 is the same random stream as before."""
+    sky = np.random.default_rng(3).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    plain = make_composite(sky, np.random.default_rng(5), 128)
+    off = make_composite(sky, np.random.default_rng(5), 128, foreground=0.0)
+    assert np.array_equal(plain[0], off[0]) and np.array_equal(plain[1], off[1])
+    n_front = 0
+    for seed in range(5, 13):
+        img, lab = make_composite(sky, np.random.default_rng(seed), 128, foreground=1.0)
+        base = make_composite(sky, np.random.default_rng(seed), 128)[1]
+        assert not ((base == 0) & (lab == 1)).any()  # nothing dry became water
+        if ((base == 1) & (lab == 0)).any():
+            assert (lab == 1).sum() >= 0.03 * lab.size  # water is left behind the foreground
+            # in front: in some column, dry ground lies below water (a second shoreline)
+            below = (lab == 0) & (np.cumsum(lab == 1, axis=0) > 0)
+            front = below & (base == 1)
+            assert front.any()
+            n_front += int(front.sum())
+            assert not np.array_equal(img, make_composite(sky, np.random.default_rng(seed), 128)[0])
+    assert n_front > 0.05 * 128 * 128
+
+
+def test_calm_water_changes_only_the_waves():
+    """--calm: low wind and chop; the label (where the water is) stays the same, the rendered
+    water changes; calm=0 is the same random stream as before."""
+    sky = np.random.default_rng(4).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    plain = make_composite(sky, np.random.default_rng(8), 96)
+    off = make_composite(sky, np.random.default_rng(8), 96, calm=0.0)
+    assert np.array_equal(plain[0], off[0]) and np.array_equal(plain[1], off[1])
+    calm = make_composite(sky, np.random.default_rng(8), 96, calm=1.0)
+    water = plain[1] == 1
+    assert water.any() and not np.array_equal(plain[0][water], calm[0][water])
+    assert np.array_equal(plain[1], calm[1])  # the same shoreline: only the waves differ
+
+
+def test_foreground_texture_only_from_what_the_teacher_calls_dry():
+    """A texture strip the teacher calls water gives no foreground (a lake pasted as "dry
+    ground" would teach the network to call real water in front dry)."""
+    sky = np.random.default_rng(3).integers(0, 255, (200, 260, 3), dtype=np.uint8)
+    obj = np.random.default_rng(9).integers(0, 255, (180, 240, 3), dtype=np.uint8)
+    wet, dry = np.full(obj.shape[:2], 255, np.uint8), np.zeros(obj.shape[:2], np.uint8)
+    n_dry = n_fg = 0
+    for seed in range(5, 13):
+        base = make_composite(sky, np.random.default_rng(seed), 128, objects=obj, foreground=1.0)
+        with_dry = make_composite(sky, np.random.default_rng(seed), 128, objects=obj, foreground=1.0, objects_water=dry)
+        assert np.array_equal(base[1], with_dry[1]) and np.array_equal(base[0], with_dry[0])
+        n_dry += int((with_dry[1] == 0).sum())
+        with_wet = make_composite(sky, np.random.default_rng(seed), 128, objects=obj, foreground=1.0, objects_water=wet)
+        no_fg = make_composite(sky, np.random.default_rng(seed), 128, objects=obj)
+        # no ground in front: the composite without a foreground (nothing draws after it)
+        assert np.array_equal(with_wet[0], no_fg[0]) and np.array_equal(with_wet[1], no_fg[1])
+        n_fg += int(not np.array_equal(base[1], no_fg[1]))
+    assert n_dry > 0 and n_fg >= 4  # most seeds do get a foreground when the strip is dry
