@@ -18,11 +18,16 @@ def test_sigterm_during_a_render_leaves_nothing_behind(tmp_path, make_synthetic_
         Image.fromarray(a).save(tmp_path / name)
     d = tmp_path / "scene"
     create_scene(tmp_path / "p.png", d, mask_path=tmp_path / "m.png", reflection_path=tmp_path / "r.png")
+    args = ["--fps", "30", "--grid", "64", "--size", "160x96", "--quiet", "--set", "height=3", "--set", "angle=80"]
+    # a short render first compiles the kernels into numba's cache: a signal that comes while numba
+    # compiles can be swallowed inside the compiler (an llvmlite __del__ "Exception ignored"), and in
+    # a fresh clone the long render below would still be compiling when the signal comes
+    subprocess.run([sys.executable, "-m", "stillwave", "render", str(d), "-o", str(tmp_path / "warm.mp4"),
+                    "--seconds", "0.2", *args], check=True, capture_output=True, timeout=600)
     before = sorted(p.name for p in d.iterdir())
     # a loop long enough to be still running when the signal comes
     proc = subprocess.Popen([sys.executable, "-m", "stillwave", "render", str(d), "-o", str(d / "loop.mp4"),
-                             "--seconds", "600", "--fps", "30", "--grid", "64", "--size", "160x96", "--quiet",
-                             "--set", "height=3", "--set", "angle=80"],
+                             "--seconds", "600", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 300
