@@ -61,25 +61,18 @@ def _radial_tables(grid, patch, wind, sid, amp, spread):
 
 
 @nb.njit(cache=True, inline="always")
-def _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos_t, sin_t, iz, ix, mirror, out):
-    """The packed spectra at (iz, ix); with ``mirror`` also at the cell of -k.
-
-    The fields are real, so their spectra are Hermitian: h(-k) = conj(h(k)), and every packed
-    value at -k follows from the same h, kx, kz with their signs flipped (exactly: only
-    negations). The caller asks for the mirror only where (-k) is another cell of the grid
-    whose wave vector is exactly -k (not on the Nyquist row or column)."""
+def _cell_amplitude(grid, dk, wx, wz, amp, spread, scale, iz, ix):
+    """(kx, kz, k, am) of cell (iz, ix): its wave vector and h0's amplitude from the radial
+    tables (am = 0 where k = 0). Shared by _spectrum_cell and _static_cell, so the general and
+    the tabulated spectra do the same arithmetic."""
     nt = amp.shape[0]
     nz = iz if iz < grid // 2 else iz - grid
     kz = nz * dk
-    mz = (grid - iz) % grid
     nx = ix if ix < grid // 2 else ix - grid
     kx = nx * dk
     k = math.sqrt(kx * kx + kz * kz)
-    mx = (grid - ix) % grid
     if k == 0.0:
-        for f in range(4):
-            out[f, iz, ix] = 0.0
-        return
+        return kx, kz, k, 0.0
     cosphi = (kx * wx + kz * wz) / k
     fi = k * scale
     i0 = int(fi)
@@ -92,24 +85,12 @@ def _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos
     if s < 0.0:
         s = 0.0
     # S(-k) = S(k) for both spectra (cos^2 and cos 2phi spreading are even)
-    am = math.sqrt(s * 0.5) * dk * 0.7071067811865476
-    # omega = m * omega0 with a small integer m: the phase comes from a per-frame table
-    m = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
-    if m < cos_t.shape[0]:
-        c = cos_t[m]
-        sn = sin_t[m]
-    else:
-        c = math.cos(m * omega0 * t)
-        sn = math.sin(m * omega0 * t)
-    # h(k, t) = h0(k) e^{iwt} + conj(h0(-k)) e^{-iwt}, h0 = am * (xi_r + i xi_i)
-    xr = xi[iz, ix, 0]
-    xim = xi[iz, ix, 1]
-    yr = xi[mz, mx, 0]
-    yim = xi[mz, mx, 1]
-    hr = am * ((xr + yr) * c - (xim + yim) * sn)
-    hi = am * ((xr - yr) * sn + (xim - yim) * c)
-    ikx = kx / k
-    ikz = kz / k
+    return kx, kz, k, math.sqrt(s * 0.5) * dk * 0.7071067811865476
+
+
+@nb.njit(cache=True, inline="always")
+def _pack_cell(hr, hi, kx, kz, ikx, ikz, iz, ix, mz, mx, mirror, out):
+    """The four packed values of h = hr + i hi at (iz, ix) and, with ``mirror``, at -k (mz, mx)."""
     # eta, Dx = -i kx/k h, Dz = -i kz/k h, eta_x = i kx h, eta_z = i kz h,
     # Dxx = kx^2/k h, Dzz = kz^2/k h, Dxz = kx kz/k h; packed two real fields per complex
     dxr = ikx * hi
@@ -133,6 +114,39 @@ def _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos
         out[1, mz, mx] = complex(dzr + exi, -dzi + exr)
         out[2, mz, mx] = complex(ezr + fxx * hi, -ezi + fxx * hr)
         out[3, mz, mx] = complex(fzz * hr + fxz * hi, -fzz * hi + fxz * hr)
+
+
+@nb.njit(cache=True, inline="always")
+def _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos_t, sin_t, iz, ix, mirror, out):
+    """The packed spectra at (iz, ix); with ``mirror`` also at the cell of -k.
+
+    The fields are real, so their spectra are Hermitian: h(-k) = conj(h(k)), and every packed
+    value at -k follows from the same h, kx, kz with their signs flipped (exactly: only
+    negations). The caller asks for the mirror only where (-k) is another cell of the grid
+    whose wave vector is exactly -k (not on the Nyquist row or column)."""
+    kx, kz, k, am = _cell_amplitude(grid, dk, wx, wz, amp, spread, scale, iz, ix)
+    if k == 0.0:
+        for f in range(4):
+            out[f, iz, ix] = 0.0
+        return
+    mz = (grid - iz) % grid
+    mx = (grid - ix) % grid
+    # omega = m * omega0 with a small integer m: the phase comes from a per-frame table
+    m = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
+    if m < cos_t.shape[0]:
+        c = cos_t[m]
+        sn = sin_t[m]
+    else:
+        c = math.cos(m * omega0 * t)
+        sn = math.sin(m * omega0 * t)
+    # h(k, t) = h0(k) e^{iwt} + conj(h0(-k)) e^{-iwt}, h0 = am * (xi_r + i xi_i)
+    xr = xi[iz, ix, 0]
+    xim = xi[iz, ix, 1]
+    yr = xi[mz, mx, 0]
+    yim = xi[mz, mx, 1]
+    hr = am * ((xr + yr) * c - (xim + yim) * sn)
+    hi = am * ((xr - yr) * sn + (xim - yim) * c)
+    _pack_cell(hr, hi, kx, kz, kx / k, kz / k, iz, ix, mz, mx, mirror, out)
 
 
 @nb.njit(cache=True)
@@ -195,29 +209,12 @@ _N_STATIC = 9
 @nb.njit(cache=True, inline="always")
 def _static_cell(xi, grid, dk, wx, wz, sid, omega0, amp, spread, scale, iz, ix, mirror, kind, mq, st):
     """_spectrum_cell's time-independent part at (iz, ix) -> kind, mq (omega / omega0) and st."""
-    nt = amp.shape[0]
-    nz = iz if iz < grid // 2 else iz - grid
-    kz = nz * dk
-    mz = (grid - iz) % grid
-    nx = ix if ix < grid // 2 else ix - grid
-    kx = nx * dk
-    k = math.sqrt(kx * kx + kz * kz)
-    mx = (grid - ix) % grid
+    kx, kz, k, am = _cell_amplitude(grid, dk, wx, wz, amp, spread, scale, iz, ix)
     if k == 0.0:
         kind[iz, ix] = _CELL_ZERO
         return
-    cosphi = (kx * wx + kz * wz) / k
-    fi = k * scale
-    i0 = int(fi)
-    if i0 >= nt - 1:
-        i0 = nt - 2
-    tt = fi - i0
-    a = amp[i0] * (1.0 - tt) + amp[i0 + 1] * tt
-    d = spread[i0] * (1.0 - tt) + spread[i0 + 1] * tt
-    s = a * (1.0 + d * (2.0 * cosphi * cosphi - 1.0))
-    if s < 0.0:
-        s = 0.0
-    am = math.sqrt(s * 0.5) * dk * 0.7071067811865476
+    mz = (grid - iz) % grid
+    mx = (grid - ix) % grid
     mq[iz, ix] = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
     xr = xi[iz, ix, 0]
     xim = xi[iz, ix, 1]
@@ -283,32 +280,8 @@ def _spectrum_at_time(grid, omega0, t, kind, mq, st, out):
             am = st[iz, ix, 0]
             hr = am * (st[iz, ix, 1] * c - st[iz, ix, 2] * sn)
             hi = am * (st[iz, ix, 3] * sn + st[iz, ix, 4] * c)
-            kx = st[iz, ix, 5]
-            kz = st[iz, ix, 6]
-            ikx = st[iz, ix, 7]
-            ikz = st[iz, ix, 8]
-            dxr = ikx * hi
-            dxi = -ikx * hr
-            dzr = ikz * hi
-            dzi = -ikz * hr
-            exr = -kx * hi
-            exi = kx * hr
-            ezr = -kz * hi
-            ezi = kz * hr
-            fxx = kx * ikx
-            fzz = kz * ikz
-            fxz = kx * ikz
-            out[0, iz, ix] = complex(hr - dxi, hi + dxr)
-            out[1, iz, ix] = complex(dzr - exi, dzi + exr)
-            out[2, iz, ix] = complex(ezr - fxx * hi, ezi + fxx * hr)
-            out[3, iz, ix] = complex(fzz * hr - fxz * hi, fzz * hi + fxz * hr)
-            if kd == _CELL_PAIR:
-                mz = (grid - iz) % grid
-                mx = (grid - ix) % grid
-                out[0, mz, mx] = complex(hr + dxi, -hi + dxr)
-                out[1, mz, mx] = complex(dzr + exi, -dzi + exr)
-                out[2, mz, mx] = complex(ezr + fxx * hi, -ezi + fxx * hr)
-                out[3, mz, mx] = complex(fzz * hr + fxz * hi, -fzz * hi + fxz * hr)
+            _pack_cell(hr, hi, st[iz, ix, 5], st[iz, ix, 6], st[iz, ix, 7], st[iz, ix, 8], iz, ix,
+                       (grid - iz) % grid, (grid - ix) % grid, kd == _CELL_PAIR, out)
 
 
 class _StaticSpectrum:
