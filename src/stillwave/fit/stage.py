@@ -78,7 +78,7 @@ class FitSettings:
         command line and the API refuse the same values the same way, before any work."""
         from .optimizers import OPTIMIZERS
         from .priors import SEARCH_RANGES
-        from .variants import VARIANTS
+        from .variants import VARIANTS, check_grid
 
         def number(name: str, v, lo: float = 0.0, *, strict: bool = False, hi: float | None = None) -> None:
             ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (v > lo if strict else v >= lo)
@@ -113,8 +113,7 @@ class FitSettings:
             raise InputError(f"--final-views must be an integer from 1 to 16, got {self.final_views!r}")
         for name, g in (("grid", self.grid), ("final-grid", self.final_grid)):
             if g is not None:
-                if not isinstance(g, int) or isinstance(g, bool) or g < 8 or g > 2048 or g & (g - 1):
-                    raise InputError(f"--{name} {g!r}: the FFT grid must be a power of two from 8 to 2048 (e.g. 128, 256, 512)")
+                check_grid(g, f"--{name}")
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 from ..errors import InputError
 
-__all__ = ["DETAIL_WEIGHT", "EnergyVariant", "VARIANTS", "energy_variant"]
+__all__ = ["DETAIL_WEIGHT", "EnergyVariant", "VARIANTS", "check_grid", "energy_variant"]
 
 #: mu: weight of the detail term (see detail_term; 0 switches it off). Chosen on fixed candidates
 #: of the authors' demo scenes against the realism judge (docs/FIT.md, issue 13).
@@ -42,6 +42,19 @@ VARIANTS: dict[str, EnergyVariant] = {
 }
 
 
+def check_grid(grid, option: str = "--grid") -> None:
+    """InputError unless ``grid`` is an FFT grid the renderer takes: an integer power of two
+    from 8 to 2048."""
+    import operator
+
+    try:
+        g = None if isinstance(grid, bool) else operator.index(grid)
+    except TypeError:
+        g = None
+    if g is None or g < 8 or g > 2048 or g & (g - 1):
+        raise InputError(f"{option} {grid!r}: the FFT grid must be a power of two from 8 to 2048 (e.g. 128, 256, 512)")
+
+
 def energy_variant(variant: "str | EnergyVariant", grid: int | None = None) -> EnergyVariant:
     """The named variant, with its FFT grid replaced by ``grid`` when given (named ``NAME@gGRID``).
 
@@ -50,8 +63,8 @@ def energy_variant(variant: "str | EnergyVariant", grid: int | None = None) -> E
     import dataclasses
 
     v = VARIANTS[variant] if isinstance(variant, str) else variant
-    if grid is not None and (int(grid) < 8 or int(grid) & (int(grid) - 1)):
-        raise InputError(f"--grid {grid}: the FFT grid must be a power of two, at least 8 (e.g. 128, 256, 512)")
+    if grid is not None:
+        check_grid(grid)
     if grid is None or int(grid) == v.grid:
         return v
     return dataclasses.replace(v, name=f"{v.name}@g{int(grid)}", grid=int(grid))
