@@ -27,6 +27,7 @@ _EXPORTS = {
     "shade_batch": ".frames",
     "render_frame": ".frames",
     "render_batch": ".frames",
+    "render_windows": ".frames",
     "render_components": ".frames",
     "water_coverage": ".frames",
     "scratch": ".frames",

@@ -39,6 +39,7 @@ __all__ = [
     "shade_batch",
     "render_frame",
     "render_batch",
+    "render_windows",
     "render_components",
     "water_coverage",
     "Camera",
@@ -242,7 +243,8 @@ def _backdrop(images: SceneImages, window: Sequence[float], w: int, h: int) -> n
     if out is None:
         out = np.empty((h, w, 4), dtype=np.float32)
         sample_backdrop(_window(window), images.photo, images.mask, out)
-        if len(images._backdrops) >= 4:
+        # a few entries: a video's one frame size, a fit's crop and its fine-detail windows
+        if len(images._backdrops) >= 8:
             images._backdrops.pop(next(iter(images._backdrops)))
         images._backdrops[key] = out
     return out
@@ -300,6 +302,33 @@ def render_batch(
     w, h = _size(size, images)
     out = np.empty((len(params_list), h, w, 3), dtype=np.uint8)
     _shade(images, params_list, t, window, settings, out, None, balls)
+    return out
+
+
+def render_windows(
+    images: SceneImages,
+    params_list: Sequence[Params],
+    t: float | Sequence[float] = 0.0,
+    *,
+    windows: Sequence[Sequence[float]],
+    size: tuple[int, int] = (64, 64),
+    settings: RenderSettings = RenderSettings(),
+) -> np.ndarray:
+    """(n_windows, B, h, w, 3) uint8: each parameter set rendered over each window, the waves
+    computed once for all windows (one spectrum and FFT per wave state instead of one per window):
+    the same pixels as one render_batch call per window."""
+    if len(params_list) == 0:
+        raise ValueError("render_windows needs at least one parameter set")
+    if len(windows) == 0:
+        raise ValueError("render_windows needs at least one window")
+    w, h = _size(size, images)
+    batch, surfaces = _prepare(params_list, t, images, settings)
+    out = np.empty((len(windows), len(params_list), h, w, 3), dtype=np.uint8)
+    comps = np.empty((1, 1, 1, N_COMPONENTS), dtype=np.float32)
+    opts = ShadeOptions(settings.march_steps, FRESNEL_MODES[settings.fresnel], float(settings.lod_bias), 0, row_stride(h))
+    for k, win in enumerate(windows):
+        scene = SceneArrays(_window(win), images.march, images.reflection, _backdrop(images, win, w, h))
+        shade_frames(batch, surfaces, scene, opts, out[k], comps)
     return out
 
 
