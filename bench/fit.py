@@ -164,7 +164,8 @@ def start_params() -> Params:
 
 
 #: the code the references depend on (paths under src/stillwave)
-REFERENCE_CODE = ("render", "fit/energy.py", "fit/dists.py", "fit/histogram.py", "fit/colors.py", "fit/search.py",
+REFERENCE_CODE = ("render", "fit/energy.py", "fit/finedetail.py", "fit/variants.py", "fit/dists.py", "fit/histogram.py",
+                  "fit/colors.py", "fit/search.py",
                   "fit/optimizers.py", "fit/cuckoo.py", "params.py")
 
 
@@ -192,7 +193,7 @@ def reference_key(images, backbone, extra: str = "") -> str:
 def truth_energy(full, truth: Params) -> dict:
     """The truth scored as the candidates are (its colours solved), and with its own colours."""
     fr, solved = full.render_solved([truth])
-    t = full.score(fr)
+    t = full.score(fr, full.fine_grads(solved))
     own = full([truth])
     return {"energy_true_params": float(t.energy[0]), "energy_true_params_terms": [float(t.dists[0]), float(t.hist[0])],
             "energy_true_params_own_colors": float(own.energy[0])}
@@ -289,18 +290,18 @@ def _curve(history) -> list:
 
 
 def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None, seeds=(0, 1, 2)) -> dict:
-    from stillwave.fit.energy import Energy
-    from stillwave.fit.search import DEFAULT_OPTIMIZER, FitConfig, estimate_params
+    from stillwave.fit.search import DEFAULT_OPTIMIZER, FitConfig, estimate_params, make_energy
 
     res = _load("fit") or {"runs": {}}
     res["budget_seconds"] = budget
     res["start"] = "start_params(): geometry at 0.42 of the search box (unit coordinates), Params()'s colours"
     res["load_avg_at_start"] = os.getloadavg()
     for name, im, truth in scenes:
-        cheap = Energy(im, "cheap", backbone=backbone)
-        full = Energy(im, "full", backbone=backbone)
-        cfg0 = FitConfig()
-        refine = Energy(im, cfg0.refine_variant, backbone=backbone) if cfg0.refine_variant else None
+        # the energies exactly as the fit builds them from its config (detail weight, fine detail, grid)
+        cfg0 = FitConfig(**FIT_OVERRIDES)
+        cheap = make_energy(im, cfg0.variant, cfg0, backbone)
+        full = make_energy(im, "full", cfg0, backbone)
+        refine = make_energy(im, cfg0.refine_variant, cfg0, backbone) if cfg0.refine_variant else None
         key = reference_key(im, backbone)
         entry = res["runs"].setdefault(name, {})
         if entry.get("reference_key") != key:  # code, weights or scene changed: nothing old is comparable
@@ -316,7 +317,7 @@ def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None,
         # warm-up: numba compiles (or loads) its kernels once per process, oneDNN makes its primitives
         for e in (cheap, refine):
             if e is not None:
-                e.score(e.render_solved([start] * 4)[0])
+                e([start] * 4, solve=True)
         for opt in optimizers:
             if only_default_on is not None and name not in only_default_on and opt != DEFAULT_OPTIMIZER:
                 continue

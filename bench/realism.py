@@ -148,8 +148,10 @@ def _energies(images, params_by_name: dict, backbone) -> dict:
     from stillwave.fit.energy import Energy
 
     out: dict = {}
-    for variant in ("full", "full256"):
-        en = Energy(images, variant, backbone=backbone)
+    from stillwave.fit.energy import FINE_SHARE
+
+    for variant in ("full", "full256"):  # with the fit's default detail term (crop and shown-scale windows)
+        en = Energy(images, variant, backbone=backbone, fine_share=FINE_SHARE)
         for name, p in params_by_name.items():
             out[f"{name}_energy_{variant}"] = round(float(en([p]).energy[0]), 4)
     return out

@@ -9,7 +9,7 @@ import sys
 from ..errors import InputError
 from ..params import load_params_file
 from .optimizers import OPTIMIZERS
-from .variants import DETAIL_WEIGHT, VARIANTS
+from .variants import DETAIL_WEIGHT, FINE_SHARE, VARIANTS
 from .priors import CAMERA_PRIOR_WEIGHT
 
 __all__ = ["register", "run_fit", "run_energy"]
@@ -53,6 +53,10 @@ def register(sub) -> None:
     p.add_argument("--grid", type=int, default=None, help="FFT grid of every energy of the fit (default: the energies' 128)")
     p.add_argument("--detail-weight", type=float, default=DETAIL_WEIGHT,
                    help=f"weight of the energy's detail term (default {DETAIL_WEIGHT}; 0: the paper's energy)")
+    p.add_argument("--fine-share", type=float, default=FINE_SHARE, metavar="S",
+                   help=f"share of the detail term measured where the water is shown: small windows of the water at the "
+                        f"photo's resolution with the video's 512 FFT grid (default {FINE_SHARE:g}); the rest on the "
+                        f"search's small crop (0: all of it)")
     p.add_argument("--camera-prior", type=float, default=0.0, metavar="W",
                    help=f"weight of the soft camera prior (default 0: off; {CAMERA_PRIOR_WEIGHT} was measured): vertical fov of "
                         "ordinary lenses (40-60 deg landscape, 40-70 portrait, or the EXIF lens's +-5), height 15-75 "
@@ -76,6 +80,9 @@ def register(sub) -> None:
     e.add_argument("--energy", choices=sorted(VARIANTS), default=None, help="any energy variant by name")
     e.add_argument("--detail-weight", type=float, default=DETAIL_WEIGHT,
                    help=f"weight of the detail term (default {DETAIL_WEIGHT}; 0: the paper's energy)")
+    e.add_argument("--fine-share", type=float, default=FINE_SHARE, metavar="S",
+                   help=f"share of the detail term measured in windows at the photo's resolution (default {FINE_SHARE:g}, "
+                        f"as the fit)")
     e.add_argument("--backbone", choices=("auto", "imagenet", "hed"), default="auto")
     e.add_argument("--vgg16", metavar="PTH", default=None)
     e.set_defaults(func=run_energy)
@@ -103,7 +110,7 @@ def run_energy(args: argparse.Namespace) -> int:
             raise InputError(f"scene {scene.root} has no parameters yet: run `stillwave fit {scene.root}` or pass --params")
         params, source = ps[0], "scene"
     variant = args.energy or ("full" if args.full else "cheap")
-    en = Energy(images, variant, backbone=_backbone(args), detail=args.detail_weight)
+    en = Energy(images, variant, backbone=_backbone(args), detail=args.detail_weight, fine_share=args.fine_share)
     t = en([params])
     out = {
         "energy": float(t.energy[0]),
@@ -112,6 +119,7 @@ def run_energy(args: argparse.Namespace) -> int:
         "detail": float(t.detail[0]),
         "lambda": en.lam,
         "detail_weight": en.detail_weight,
+        "fine_share": en.fine_share if en.fine is not None else 0.0,
         "variant": variant,
         "metric": en.metric_name,
         "backbone": en.backbone.name,
@@ -146,6 +154,7 @@ def run_fit(args: argparse.Namespace) -> int:
         resume=args.resume, energy=args.energy, refine=None if args.refine == "none" else args.refine,
         refine_share=args.refine_share, colors=args.colors, backbone=args.backbone, vgg16=args.vgg16,
         ranges=args.ranges, horizon_prior=args.horizon_prior, grid=args.grid, detail_weight=args.detail_weight,
+        fine_share=args.fine_share,
         camera_prior=args.camera_prior, exif=not args.no_exif, final_views=args.final_views, final_grid=args.final_grid,
     )
     try:

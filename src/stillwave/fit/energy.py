@@ -30,12 +30,12 @@ from ..errors import NoWaterError
 from ..masks import WATER_THRESHOLD
 from ..params import Params
 from .colors import color_stats_batch, solve_colors
-from .variants import DETAIL_WEIGHT, VARIANTS, EnergyVariant, energy_variant
+from .variants import DETAIL_WEIGHT, FINE_SHARE, VARIANTS, EnergyVariant, energy_variant
 from .dists import DISTS, Backbone, load_backbone
 from .histogram import hsv_histograms, hellinger
 
 __all__ = ["EnergyVariant", "VARIANTS", "Energy", "energy_variant", "water_window", "EnergyTerms", "detail_term",
-           "DETAIL_WEIGHT"]
+           "DETAIL_WEIGHT", "FINE_SHARE"]
 
 #: lambda of the paper: weight of the colour term.
 LAMBDA = 1.0
@@ -118,6 +118,7 @@ class Energy:
         window: Sequence[float] | None = None,
         lam: float = LAMBDA,
         detail: float = DETAIL_WEIGHT,
+        fine_share: float = 0.0,
     ):
         from ..render import RenderSettings, render_components
 
@@ -136,6 +137,16 @@ class Energy:
         self._target_hist = hsv_histograms(self.target)[0]
         self.water = _window_mask(self.images.mask, self.window, v.size)
         self._target_grads = gradient_means(self.target[None], self.water)[0]
+        # the detail term where the water is shown (finedetail.py), for a share of the term > 0
+        self.fine = None
+        self.fine_share = float(fine_share)
+        if not 0.0 <= self.fine_share <= 1.0:
+            raise ValueError(f"fine_share must be in [0, 1], got {fine_share!r}")
+        if self.detail_weight > 0 and self.fine_share > 0:
+            from .finedetail import FineDetail
+
+            fd = FineDetail(images, seed=seed, time=self.time, march_steps=v.march_steps)
+            self.fine = fd if fd.active else None
 
     @property
     def metric_name(self) -> str:
@@ -186,17 +197,30 @@ class Energy:
 
         return water_coverage(self.images, params, self.window)
 
+    def fine_grads(self, params: Sequence[Params]) -> np.ndarray | None:
+        """The fine-detail statistics of these sets (their colours as given) for :meth:`score`;
+        None when this energy has no fine-detail term."""
+        return None if self.fine is None else self.fine.grads(params)
+
     # --- scoring ---------------------------------------------------------------------------
-    def score(self, frames: np.ndarray) -> EnergyTerms:
+    def score(self, frames: np.ndarray, fine: np.ndarray | None = None) -> EnergyTerms:
+        """The terms of ``frames``; an energy with a fine-detail term also needs ``fine``, the
+        frames' sets' :meth:`fine_grads`: the detail term is then (1 - s) x the crop's + s x the
+        windows' (each the mean |log ratio| over its scales), s = ``fine_share``."""
         d = self.dists(frames)
         h = hellinger(hsv_histograms(frames), self._target_hist)
         g = detail_term(gradient_means(frames, self.water), self._target_grads)
+        if self.fine is not None:
+            if fine is None:
+                raise ValueError("this energy has a fine-detail term: score(frames, fine=energy.fine_grads(params))")
+            s = self.fine_share
+            g = (1.0 - s) * g + s * detail_term(np.asarray(fine), self.fine.target)
         return EnergyTerms(d + self.lam * h + self.detail_weight * g, d, h, g)
 
     def __call__(self, params: Sequence[Params] | Params, *, solve: bool = False) -> EnergyTerms:
         ps = [params] if isinstance(params, Params) else list(params)
-        frames = self.render_solved(ps)[0] if solve else self.render(ps)
-        return self.score(frames)
+        frames, ps = self.render_solved(ps) if solve else (self.render(ps), ps)
+        return self.score(frames, self.fine_grads(ps))
 
 
 def _window_mask(mask: np.ndarray, window, size: int) -> np.ndarray:

@@ -20,7 +20,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
-from .energy import DEFAULT_RIDGE, DETAIL_WEIGHT, Energy, energy_variant
+from .energy import DEFAULT_RIDGE, DETAIL_WEIGHT, FINE_SHARE, Energy, energy_variant
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import OPTIMIZERS, make_optimizer
 from .priors import (HORIZON_WEIGHT, SEARCH_RANGES, CameraPrior, clip_to_ranges, horizon_penalty,
@@ -72,6 +72,9 @@ class FitConfig:
     horizon_weight: float = 0.0
     #: weight of the energy's detail term (energy.detail_term) in every energy of the fit
     detail_weight: float = DETAIL_WEIGHT
+    #: the share of that detail term measured where the water is shown (fit.finedetail: windows at
+    #: the photo's resolution with the video's grid); the rest on the search's crop (0: all of it)
+    fine_share: float = FINE_SHARE
     #: weight of the soft camera prior (priors.CameraPrior: fov of ordinary lenses, or the EXIF
     #: lens's; height and pitch of the paper's sets), in every comparison of the fit; 0: off (the
     #: default: measured on the authors' scenes it did not pay for what it costs the synthetic suite,
@@ -186,11 +189,12 @@ class GeometryProblem:
             frames, ps = self.energy.render_solved(ps, [self.ridge(xi) for xi in x])
         else:
             frames = self.energy.render(ps)
-        return frames, ps, np.array(x)
+        return frames, ps, np.array(x), self.energy.fine_grads(ps)
 
     def score(self, rendered) -> np.ndarray:
-        frames, ps, x = rendered
-        raw = self.energy.score(frames).energy
+        frames, ps, x, *fine = rendered
+        fine = fine[0] if fine else None
+        raw = (self.energy.score(frames) if fine is None else self.energy.score(frames, fine)).energy
         # a camera whose horizon cuts through the water leaves part of it as the untouched
         # photo, which would score as a perfect match there: penalise the uncovered share
         e = raw + np.array([self.prior(p) for p in ps])
@@ -250,6 +254,10 @@ class ColorPolishProblem:
         self.energy = energy
         self.params = params
         self.comp = render_components(e.images, params, e.time, size=(s, s), window=e.window, settings=e.settings)
+        # the geometry is fixed: the windows' detail is taken as the base colours' (a colour change
+        # scales the luminance gradients of the crop and the windows alike; the crop's are rescored)
+        fine = e.fine_grads([params])
+        self.fine = None if fine is None else fine[0]
         self.idx = np.array([PARAM_NAMES.index(n) for n in COLOR_NAMES])
         self.dim = len(self.idx)
         self.best: tuple[float, Params] = (math.inf, params)
@@ -269,7 +277,8 @@ class ColorPolishProblem:
 
     def score(self, rendered) -> np.ndarray:
         frames, ps = rendered
-        e = self.energy.score(frames).energy
+        fine = None if self.fine is None else np.repeat(self.fine[None], len(frames), axis=0)
+        e = self.energy.score(frames, fine).energy
         i = int(np.argmin(e))
         if e[i] < self.best[0]:
             self.best = (float(e[i]), ps[i])
@@ -351,7 +360,8 @@ def estimate_params(
 
 def make_energy(images, variant: str, config: FitConfig, backbone) -> Energy:
     """The energy ``variant`` as the fit uses it: with config's grid and detail weight."""
-    return Energy(images, energy_variant(variant, config.grid), backbone=backbone, detail=config.detail_weight)
+    return Energy(images, energy_variant(variant, config.grid), backbone=backbone, detail=config.detail_weight,
+                  fine_share=config.fine_share)
 
 
 def _horizon(images, config: FitConfig) -> dict:
@@ -384,7 +394,7 @@ def final_view_energies(images, config: FitConfig, final: Energy | None, backbon
     out = [] if grid is not None else [final]
     for k in range(0 if grid is not None else 1, n):
         out.append(Energy(images, v, backbone=backbone, detail=config.detail_weight, seed=SEARCH_SEED,
-                          time=k * period / n))
+                          time=k * period / n, fine_share=config.fine_share))
     return out
 
 

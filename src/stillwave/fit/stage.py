@@ -23,7 +23,7 @@ from typing import Any
 from ..errors import InputError, Interrupted
 from ..params import Params
 from ..scene import FIT_BEST_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_STATE_FILE, Scene, as_scene
-from .energy import DETAIL_WEIGHT
+from .energy import DETAIL_WEIGHT, FINE_SHARE
 from .search import DEFAULT_OPTIMIZER
 
 __all__ = ["FitSettings", "FitOutput", "FitInterrupted", "fit_scene", "read_log", "scene_images"]
@@ -63,6 +63,10 @@ class FitSettings:
     """FFT grid of every energy of the fit (None: the energy variants' own, 128)"""
     detail_weight: float = DETAIL_WEIGHT
     """weight of the energy's detail term (stillwave.fit.energy.detail_term; 0: the paper's energy)"""
+    fine_share: float = FINE_SHARE
+    """share of the detail term measured where the water is shown (stillwave.fit.finedetail: small
+    windows of the water at the photo's resolution with the video's FFT grid); the rest on the
+    search's small crop (0: all of it, as before issue 13's seventh session)"""
     camera_prior: float = 0.0
     """weight of the soft camera prior (stillwave.fit.priors.CameraPrior; 0: off, the default;
     CAMERA_PRIOR_WEIGHT = 0.05 is the weight measured in docs/FIT.md)"""
@@ -108,6 +112,7 @@ class FitSettings:
         choice("ranges", self.ranges, SEARCH_RANGES)
         number("horizon-prior", self.horizon_prior)
         number("detail-weight", self.detail_weight)
+        number("fine-share", self.fine_share, hi=1.0)
         number("camera-prior", self.camera_prior)
         if not (isinstance(self.final_views, int) and 1 <= self.final_views <= 16):
             raise InputError(f"--final-views must be an integer from 1 to 16, got {self.final_views!r}")
@@ -286,7 +291,8 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
                        seed=settings.seed + (evals0 if settings.resume else 0), variant=settings.energy,
                        colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share,
                        ranges=settings.ranges, horizon_weight=settings.horizon_prior, grid=settings.grid,
-                       detail_weight=settings.detail_weight, camera_prior=settings.camera_prior,
+                       detail_weight=settings.detail_weight, fine_share=settings.fine_share,
+                       camera_prior=settings.camera_prior,
                        exif_fov=photo_exif_fov(scene) if settings.exif and settings.camera_prior > 0 else None,
                        final_views=settings.final_views, final_grid=settings.final_grid)
     backbone = load_backbone(settings.backbone, vgg16_path=settings.vgg16)

@@ -8,11 +8,16 @@ from dataclasses import dataclass, field
 
 from ..errors import InputError
 
-__all__ = ["DETAIL_WEIGHT", "EnergyVariant", "VARIANTS", "check_grid", "energy_variant"]
+__all__ = ["DETAIL_WEIGHT", "FINE_SHARE", "EnergyVariant", "VARIANTS", "check_grid", "energy_variant"]
 
 #: mu: weight of the detail term (see detail_term; 0 switches it off). Chosen on fixed candidates
 #: of the authors' demo scenes against the realism judge (docs/FIT.md, issue 13).
 DETAIL_WEIGHT = 0.3
+#: The share of the detail term the fit measures where the water is shown (fit.finedetail: windows of
+#: the water at the photo's resolution, the video's FFT grid) instead of on the search's crop; 0 gives
+#: the crop's term alone (before issue 13's seventh session). Chosen on the authors' demo scenes with
+#: two seeds and three photos (docs/FIT.md, seventh session).
+FINE_SHARE = 1.0
 
 @dataclass(frozen=True)
 class EnergyVariant:
