@@ -70,3 +70,23 @@ def test_the_renderer_animates_both_bodies_and_reflects_each_ones_shore():
     assert not moving[~truth].any()
     dry = ~truth
     assert np.array_equal(f0[dry], photo[dry].astype(int))  # the land is the photo
+
+
+def test_an_unsure_blob_apart_from_the_water_is_dropped_with_its_halo():
+    """A soft grey 'water' blob in the sky (the bundled example's, never above 214/255) is not a
+    second water body: it goes, soft edge and all, while a pond the network is sure of stays."""
+    from stillwave.segment.infer import drop_unsure_bodies
+
+    photo, truth = _two_bodies(300, 400)  # lake rows 100-149, pond rows 200-266, columns 85-257
+    mask = (truth * 255).astype(np.uint8)
+    yy, xx = np.mgrid[:300, :400]
+    blob = np.clip(200 - 5.0 * np.hypot(yy - 30, xx - 60), 0, None).astype(np.uint8)  # peak 200, soft edge
+    mask = np.maximum(mask, blob)
+    out = drop_unsure_bodies(mask)
+    assert out[:90].max() == 0  # the blob and its halo are gone, to the last soft pixel
+    np.testing.assert_array_equal(out[90:], mask[90:])  # the lake and the pond untouched
+    sure = mask.copy()
+    sure[25:35, 55:65] = 250  # the same blob, sure of itself in its middle: a body of its own
+    assert (drop_unsure_bodies(sure) == sure).all()
+    lone = np.where(yy < 90, blob, 0).astype(np.uint8)  # an unsure blob that is the only water stays
+    assert (drop_unsure_bodies(lone) == lone).all()

@@ -58,6 +58,8 @@ class PatchSettings:
     """logistic contrast gain applied to the probability before the guided filter (0: none)"""
     gf_tile: int = 1024
     """output tile side for the guided filter (bounds memory on 8K and larger photos)"""
+    drop_unsure: bool = True
+    """remove separate water bodies the network is nowhere sure of (drop_unsure_bodies)"""
 
 
 @dataclass
@@ -165,7 +167,47 @@ def water_probability(
         prev = new
     mask = guided_upscale(prev, photo, radius=s.gf_radius, eps=s.gf_eps, tile=s.gf_tile, gain=s.gf_gain,
                           out_dtype=np.uint8)
+    if s.drop_unsure:
+        mask = drop_unsure_bodies(mask)
     return SegmentResult(mask=mask, levels=sizes, patches=counts, seconds=time.perf_counter() - t0)
+
+
+#: A separate water body (a component of mask >= 128 other than the largest) is kept only when at
+#: least a tenth of it reaches this value (its 90th percentile): the network was sure somewhere in it.
+SURE_WATER = 230
+
+
+def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER) -> np.ndarray:
+    """The mask without its unsure separate water bodies: every component of mask >= 128 but the
+    largest whose 90th percentile is below ``sure`` is removed, with the soft halo around it (the
+    pixels nearer to it than to any kept body). A pond the network is sure of stays a body of its
+    own (tests/segment/test_water_bodies.py); a soft grey blob in a bright sky (the bundled
+    example's, 90th percentile 214 against the lake's 255) goes."""
+    import cv2
+
+    core = (mask >= 128).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
+    if n <= 2:
+        return mask
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    drop = []
+    for i in range(1, n):
+        if i == largest:
+            continue
+        x, y, w, h = stats[i, :4]
+        vals = mask[y : y + h, x : x + w][lab[y : y + h, x : x + w] == i]
+        if np.percentile(vals, 90) < sure:
+            drop.append(i)
+    if not drop:
+        return mask
+    # each pixel's nearest body (a connected component of the cores, cv2's labels), then ours
+    _, near = cv2.distanceTransformWithLabels(1 - core, cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_CCOMP)
+    ours = np.zeros(int(near.max()) + 1, np.int32)
+    ours[near[core > 0]] = lab[core > 0]
+    gone = np.isin(ours[near], drop)
+    out = mask.copy()
+    out[gone] = 0
+    return out
 
 
 def sharpen(p: np.ndarray, gain: float) -> np.ndarray:
