@@ -174,7 +174,9 @@ def water_mean(x: np.ndarray, m: np.ndarray, floor: float = 1.0 / 255.0) -> np.n
     return np.maximum(num / den, floor)
 
 
-def normalise_pair(x: np.ndarray, y: np.ndarray, m: np.ndarray, ref: float = NORM_REF) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def normalise_pair(
+    x: np.ndarray, y: np.ndarray, m: np.ndarray, ref: float = NORM_REF, target_gain: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The colour-normalised training pair: (input, target, input's water mean).
 
     x, y: (..., H, W, 3) float in [0, 1] (rendered water, texture); m: (..., H, W) water mask.
@@ -184,9 +186,18 @@ def normalise_pair(x: np.ndarray, y: np.ndarray, m: np.ndarray, ref: float = NOR
     photo's colours come back when the prediction is multiplied by the input's mean / ref) and
     learns only the structure and one brightness gain; the water colour of the fit absorbs a
     per-channel gain anyway, and no colour can be told apart from the water's from one photo.
+
+    ``target_gain`` > 0 replaces that brightness ratio by this constant: the target's water mean
+    is then ``ref * target_gain`` in every channel. The normalised input carries no brightness,
+    so the ratio (the water's darkening) cannot be predicted from it; under an L1 loss its
+    error has one sign over the whole patch and drowns the structure's gradient. A constant
+    leaves the loss nothing to learn but the structure (the fit's water colour absorbs the gain).
     """
     mx, my = water_mean(x, m), water_mean(y, m)
     xn = x * (ref / mx)[..., None, None, :] * m[..., None]
-    gain = my.mean(-1, keepdims=True) / mx.mean(-1, keepdims=True)
+    if target_gain > 0:
+        gain = np.full(mx.shape[:-1] + (1,), float(target_gain), np.float32)
+    else:
+        gain = my.mean(-1, keepdims=True) / mx.mean(-1, keepdims=True)
     yn = y * (ref / my * gain)[..., None, None, :]
     return xn.astype(np.float32), yn.astype(np.float32), mx

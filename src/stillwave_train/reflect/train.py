@@ -73,7 +73,7 @@ class DataPool:
         return len(self.inputs)
 
     def batch(
-        self, rng: np.random.Generator, n: int, crop: int, norm_ref: float = 0.0
+        self, rng: np.random.Generator, n: int, crop: int, norm_ref: float = 0.0, target_gain: float = 0.0
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(masked input, target, mask) tensors (n, 3|1, crop, crop): random pairs, random crops,
         horizontal flips and random masks.
@@ -103,7 +103,7 @@ class DataPool:
         if norm_ref <= 0:
             return _to_tensors(np.stack(xs), np.stack(ys), np.stack(ms))
         m = np.stack(ms)
-        xn, yn, _ = normalise_pair(np.stack(xs).astype(np.float32) / 255.0, np.stack(ys).astype(np.float32) / 255.0, m, norm_ref)
+        xn, yn, _ = normalise_pair(np.stack(xs).astype(np.float32) / 255.0, np.stack(ys).astype(np.float32) / 255.0, m, norm_ref, target_gain)
         k = np.exp(rng.normal(0.0, 0.3, (n, 1, 1, 1)) + rng.normal(0.0, 0.08, (n, 1, 1, 3))).astype(np.float32)
         return _nhwc(xn * k), _nhwc(yn * k), torch.from_numpy(np.ascontiguousarray(m, np.float32))[:, None]
 
@@ -289,7 +289,7 @@ def train(args: argparse.Namespace) -> dict:
                 pool.refresh()
             for g in opt.param_groups:
                 g["lr"] = _lr_at(step, progress(step, args.steps, elapsed, args.budget_minutes), args.lr)
-            x, y, m = pool.batch(rng, args.batch, args.crop, args.norm_ref)
+            x, y, m = pool.batch(rng, args.batch, args.crop, args.norm_ref, args.target_gain)
             pred = net(x)
             loss = masked_l1(pred, y, m, LAMBDA_NON_WATER)
             opt.zero_grad(set_to_none=True)
@@ -326,7 +326,7 @@ def train(args: argparse.Namespace) -> dict:
         prov = {
             "command": "python -m stillwave_train.reflect.train " + " ".join(shlex.quote(a) for a in args.argv),
             "commit": git_label(*CODE_PATHS, cwd=REPO_ROOT),
-            "trained": {**result, "batch": args.batch, "crop": args.crop, "lr": args.lr, "loss": f"masked L1, lambda={LAMBDA_NON_WATER}", "norm_ref": args.norm_ref, "init": str(args.init) if args.init else None},
+            "trained": {**result, "batch": args.batch, "crop": args.crop, "lr": args.lr, "loss": f"masked L1, lambda={LAMBDA_NON_WATER}", "norm_ref": args.norm_ref, "target_gain": args.target_gain, "init": str(args.init) if args.init else None},
             "dataset": {"root": str(args.data), "train_pairs": len(pool), "heldout_pairs": len(held), "train_sources": len(set(pool.sources)), "heldout_sources": len(set(held.sources))},
             "heldout_l1_first_pairs": {"n": n_eval, "l1": heldout, "l1_gain": heldout_gain},
             "torch": torch.__version__,
@@ -365,6 +365,11 @@ def build_argparser() -> argparse.ArgumentParser:
         "--norm-ref", type=float, default=0.0,
         help=f"> 0: train the colour-normalised network (input water mean per channel = this; {NORM_REF} for the shipped weights) "
         "on pairs shaded again with realistic water colours; 0: the plain sRGB network",
+    )
+    ap.add_argument(
+        "--target-gain", type=float, default=0.0,
+        help="colour-normalised network: > 0 sets the target's water mean to norm_ref times this constant (structure only); "
+        "0: the target keeps its brightness ratio to the input (net.normalise_pair)",
     )
     ap.add_argument("--init", type=Path, default=None, help="start from these weights (same widths) instead of a random initialisation")
     ap.add_argument("--export", type=Path, default=None, help="write the weights (safetensors + provenance JSON) here when stopping")
