@@ -92,6 +92,20 @@ def test_normalised_pairs_keep_the_inputs_colour_and_the_targets_brightness_rati
     np.testing.assert_allclose(undone.mean(-1), water_mean(y, m).mean(-1), rtol=1e-5)
 
 
+def test_a_target_gain_fixes_the_targets_brightness_and_keeps_its_structure():
+    rng = np.random.default_rng(2)
+    y = rng.uniform(0.2, 0.9, (2, 32, 32, 3)).astype(np.float32)
+    x = y * np.array([0.55, 0.35, 0.15], np.float32) * np.array([0.8, 0.2], np.float32)[:, None, None, None]
+    m = np.ones((2, 32, 32), np.float32)
+    xn0, _, _ = normalise_pair(x, y, m)
+    xn, yn, _ = normalise_pair(x, y, m, NORM_REF, target_gain=1.5)
+    np.testing.assert_array_equal(xn, xn0)  # the input is the same
+    # both pairs' targets have the same water mean, whatever their darkening (0.8 or 0.2)
+    np.testing.assert_allclose(water_mean(yn, m), 1.5 * NORM_REF, rtol=1e-5)
+    # and are the target's own pattern per channel
+    np.testing.assert_allclose(yn / water_mean(yn, m)[:, None, None, :], y / water_mean(y, m)[:, None, None, :], rtol=1e-5)
+
+
 def test_water_colours_cover_real_lakes_rivers_and_seas():
     rng = np.random.default_rng(2)
     hsv = np.array([colorsys.rgb_to_hsv(*ds.sample_water_color(rng)) for _ in range(3000)])
