@@ -65,6 +65,10 @@ def _sw(*args: str, env=None, check=True) -> subprocess.CompletedProcess:
     return r
 
 
+#: extra options for `stillwave reflect` in the automatic pipeline (--reflect-args), part of its stamp
+REFLECT_ARGS: list = []
+
+
 def _auto_stamp() -> dict:
     """What made an automatic mask and texture: the hashes of the segment and reflect code and of
     every weights file. A kept mask/texture is reused only while these are unchanged, so a change of
@@ -75,6 +79,7 @@ def _auto_stamp() -> dict:
     out = {}
     for path in sorted([*(pkg / "segment").rglob("*.py"), *(pkg / "reflect").rglob("*.py"), *(pkg / "weights").glob("*.safetensors")]):
         out[str(path.relative_to(pkg))] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    out["reflect_args"] = " ".join(REFLECT_ARGS)
     return out
 
 
@@ -95,7 +100,7 @@ def _make_scene(d: Path, folder: Path, auto: bool) -> None:
     if not (kept and json.loads(made.read_text()) == stamp):
         _sw("scene", str(folder / "org1.jpg"), "-o", str(src), "--force")
         _sw("segment", str(src))
-        _sw("reflect", str(src))
+        _sw("reflect", str(src), *REFLECT_ARGS)
         made.write_text(json.dumps(stamp))
     _sw(*args, "--mask", str(src / MASK_FILE), "--reflection", str(src / REFLECTION_FILE))
 
@@ -291,7 +296,7 @@ def run_photo(name: str, args, judge) -> dict:
     if fit is None:
         _sw("scene", str(src), "-o", str(d), "--force")
         _sw("segment", str(d))
-        _sw("reflect", str(d))
+        _sw("reflect", str(d), *REFLECT_ARGS)
         fit = _fit(d, args.budget, args.max_evals, args.seed, shlex.split(args.fit_args))
     sc = Scene.open(d)
     p = sc.params()[0]
@@ -342,7 +347,7 @@ def main_photos(args, judge) -> int:
                                               "auto_params", "seconds_photo")} | {"evals": row["fit"].get("evals")}),
               flush=True)
     mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in ("auto_grad_ratio", "auto_lowpass_corr", "mask_iou")} if rows else {}
-    summary = {"tag": args.tag, "fit_args": args.fit_args, "budget": args.budget, "max_evals": args.max_evals,
+    summary = {"tag": args.tag, "fit_args": args.fit_args, "reflect_args": args.reflect_args, "budget": args.budget, "max_evals": args.max_evals,
                "max_side": args.max_side, "load_avg": os.getloadavg(), "n": len(rows),
                "grad_within_25pct": sum(r["grad_within_25pct"] for r in rows), "mean": mean,
                "photos": {r["photo"]: r for r in rows}}
@@ -358,6 +363,8 @@ def main(argv=None) -> int:
     ap.add_argument("--max-evals", type=int, default=None, help="also cap each fit's evaluations (for comparisons on a loaded machine)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--fit-args", default="", help="extra options for `stillwave fit`, quoted")
+    ap.add_argument("--reflect-args", default="", help="extra options for `stillwave reflect` in the automatic "
+                                                     "pipeline, quoted (e.g. \"--weights FILE\")")
     ap.add_argument("--max-side", type=int, default=0, help="render the stills with this longest side (0: the photo's size)")
     ap.add_argument("--keep-fits", action="store_true", help="reuse the finished fits already in the scene folders")
     ap.add_argument("--no-auto", action="store_true", help="skip the automatic pipeline (segment + reflect + fit)")
@@ -367,6 +374,7 @@ def main(argv=None) -> int:
     ap.add_argument("--backbone", default="auto")
     ap.add_argument("--photos", default="", help="the water photos of ../shared/photos (comma list or 'all') instead of the authors' scenes")
     args = ap.parse_args(argv)
+    REFLECT_ARGS[:] = shlex.split(args.reflect_args)
     if args.photos:
         args.work = args.work or str(Path(args.out) / "scenes")
         Path(args.out).mkdir(parents=True, exist_ok=True)
@@ -410,7 +418,7 @@ def main(argv=None) -> int:
     mean["abs_horizon_delta_frac"] = round(float(np.mean([abs(r["horizon_delta_frac"]) for r in rows])), 4)
     targets = {t: sum(bool(r[t]) for r in rows) for t in ("target_grad", "target_lowpass", "target_horizon", "target_budget",
                                                     "targets_met")}
-    summary = {"tag": args.tag, "fit_args": args.fit_args, "budget": args.budget, "max_evals": args.max_evals,
+    summary = {"tag": args.tag, "fit_args": args.fit_args, "reflect_args": args.reflect_args, "budget": args.budget, "max_evals": args.max_evals,
                "max_side": args.max_side, "load_avg": os.getloadavg(), "targets_met_of": len(rows), **targets,
                "mean": mean, "scenes": {r["scene"]: r for r in rows}}
     (Path(args.out) / f"realism{'-' + args.tag if args.tag else ''}.json").write_text(json.dumps(summary, indent=1))
