@@ -93,3 +93,12 @@ def test_water_l1():
     t = np.ones((1, 2, 2, 3), np.float32)
     m = np.array([[[1, 0], [0.6, 0.2]]], np.float32)
     assert water_l1(p, t, m) == pytest.approx(1.0)
+
+
+def test_an_export_folder_that_does_not_exist_is_refused_before_training(tmp_path, tiny_data):
+    from stillwave_train.reflect.train import main
+
+    with pytest.raises(SystemExit, match="does not exist"):
+        main(["--data", str(tiny_data), "--run", str(tmp_path / "run"), "--steps", "2",
+              "--export", str(tmp_path / "missing" / "w.safetensors")])
+    assert not (tmp_path / "run").exists()  # nothing trained, nothing written

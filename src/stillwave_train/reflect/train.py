@@ -381,6 +381,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_argparser().parse_args(argv)
     if args.crop % 8 or not 8 <= args.crop <= PATCH:
         raise SystemExit("--crop must be a multiple of 8 in [8, 224]")
+    if args.export is not None and not Path(args.export).parent.is_dir():
+        # checked before training, not after it (a 55-minute run once ended in this error)
+        raise SystemExit(f"--export: the folder {Path(args.export).parent} does not exist")
     args.argv = argv
     print(json.dumps(train(args)), flush=True)
     return 0
