@@ -90,3 +90,8 @@ def test_an_unsure_blob_apart_from_the_water_is_dropped_with_its_halo():
     assert (drop_unsure_bodies(sure) == sure).all()
     lone = np.where(yy < 90, blob, 0).astype(np.uint8)  # an unsure blob that is the only water stays
     assert (drop_unsure_bodies(lone) == lone).all()
+    # a big mask is judged on a reduced copy (here by 3): the same verdicts
+    small = drop_unsure_bodies(mask, max_pixels=300 * 400 // 8)
+    assert small[:90].max() == 0
+    np.testing.assert_array_equal(small[90:], mask[90:])
+    assert (drop_unsure_bodies(sure, max_pixels=300 * 400 // 8) == sure).all()

@@ -177,15 +177,24 @@ def water_probability(
 SURE_WATER = 230
 
 
-def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER) -> np.ndarray:
+def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER, max_pixels: int = 1 << 24) -> np.ndarray:
     """The mask without its unsure separate water bodies: every component of mask >= 128 but the
     largest whose 90th percentile is below ``sure`` is removed, with the soft halo around it (the
     pixels nearer to it than to any kept body). A pond the network is sure of stays a body of its
     own (tests/segment/test_water_bodies.py); a soft grey blob in a bright sky (the bundled
-    example's, 90th percentile 214 against the lake's 255) goes."""
+    example's, 90th percentile 214 against the lake's 255) goes.
+
+    A mask of more than ``max_pixels`` (16 MP) is judged on a copy reduced by an integer factor
+    (area average), each of its components' sureness read from its own full-resolution pixels, and
+    the reduced verdict is scaled back up: the int32 labels and distances of a
+    16000 x 9000 mask would take 1.2 GB, the copy's take 130 MB (tests/segment/test_infer.py's
+    memory bound)."""
     import cv2
 
-    core = (mask >= 128).astype(np.uint8)
+    H, W = mask.shape
+    f = max(1, math.ceil(math.sqrt(H * W / max_pixels)))
+    small = mask if f == 1 else cv2.resize(mask, (max(1, W // f), max(1, H // f)), interpolation=cv2.INTER_AREA)
+    core = (small >= 128).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
     if n <= 2:
         return mask
@@ -195,8 +204,14 @@ def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER) -> np.ndarray:
         if i == largest:
             continue
         x, y, w, h = stats[i, :4]
-        vals = mask[y : y + h, x : x + w][lab[y : y + h, x : x + w] == i]
-        if np.percentile(vals, 90) < sure:
+        sel = lab[y : y + h, x : x + w] == i
+        if f == 1:
+            vals = mask[y : y + h, x : x + w][sel]
+        else:  # the component's own full-resolution pixels: sureness is not averaged away
+            box = mask[y * f : (y + h) * f, x * f : (x + w) * f]
+            sel = np.repeat(np.repeat(sel, f, 0), f, 1)[: box.shape[0], : box.shape[1]]
+            vals = box[sel & (box >= 128)]
+        if vals.size == 0 or np.percentile(vals, 90) < sure:
             drop.append(i)
     if not drop:
         return mask
@@ -204,9 +219,12 @@ def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER) -> np.ndarray:
     _, near = cv2.distanceTransformWithLabels(1 - core, cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_CCOMP)
     ours = np.zeros(int(near.max()) + 1, np.int32)
     ours[near[core > 0]] = lab[core > 0]
-    gone = np.isin(ours[near], drop)
+    gone = np.isin(ours[near], drop).astype(np.uint8)
+    del near, lab
+    if f > 1:
+        gone = cv2.resize(gone, (W, H), interpolation=cv2.INTER_NEAREST)
     out = mask.copy()
-    out[gone] = 0
+    out[gone > 0] = 0
     return out
 
 
