@@ -130,6 +130,7 @@ def test_components_shaded_again_match_the_renderer():
 
 
 COLOUR_WEIGHTS = DEFAULT_WEIGHTS.with_name("reflect_unet_colour.safetensors")
+PLAIN_WEIGHTS = DEFAULT_WEIGHTS.with_name("reflect_unet.safetensors")
 
 
 @pytest.mark.slow

@@ -59,9 +59,10 @@ def _predict(net, x: np.ndarray) -> np.ndarray:
 
 
 COLOUR_WEIGHTS = DEFAULT_WEIGHTS.with_name("reflect_unet_colour.safetensors")
+PLAIN_WEIGHTS = DEFAULT_WEIGHTS.with_name("reflect_unet.safetensors")
 
 
-@pytest.mark.parametrize("weights", [DEFAULT_WEIGHTS, COLOUR_WEIGHTS], ids=["default", "colour"])
+@pytest.mark.parametrize("weights", [PLAIN_WEIGHTS, COLOUR_WEIGHTS], ids=["plain", "colour"])
 def test_calm_water_gives_back_its_source_texture(weights):
     from stillwave.reflect.build import load_net
     from stillwave_train.reflect.train import l1_gain

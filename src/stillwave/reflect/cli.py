@@ -27,7 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=InferSettings.work_size,
         help=f"longest side in pixels at which patches are predicted (default {InferSettings.work_size}; 0 = full resolution, much slower)",
     )
-    p.add_argument("--weights", type=Path, default=None, help="other network weights (safetensors with a JSON beside it)")
+    p.add_argument("--weights", type=Path, default=None, help="other network weights (safetensors with a JSON beside it); the default is the colour-normalised "
+                   "network, weights/reflect_unet_colour.safetensors; the plain sRGB one it replaced is "
+                   "weights/reflect_unet.safetensors")
     p.add_argument("--no-check", action="store_true", help="accept weights without a sha256 JSON")
     p.add_argument(
         "--balance",
