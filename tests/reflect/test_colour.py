@@ -221,3 +221,35 @@ def test_balancing_makes_the_plain_network_follow_the_waters_colour(balance):
         assert err < 3.0, err
     else:
         assert np.abs(rel - want).max() > 0.05, (rel, want)
+
+
+@pytest.mark.skipif(not DEFAULT_WEIGHTS.is_file(), reason="no trained weights shipped")
+def test_a_black_and_white_photo_gets_a_grey_texture():
+    """A grey photo (R = G = B, water in a band with a pier-like gap, as plasma-ColdRipple) has no
+    colour to reflect: the shipped network alone gave its texture green-magenta casts (channel
+    spread up to 22 levels, 9.6 on average); the texture must be grey and keep its pattern."""
+    import cv2
+
+    from stillwave.reflect.build import load_net
+    from stillwave.reflect.infer import is_achromatic
+
+    rng = np.random.default_rng(0)
+    h, w = 300, 400
+    g = cv2.GaussianBlur(np.clip(rng.normal(128, 40, (h, w)), 0, 255), (0, 0), 3)
+    g[150:] = np.clip(g[150:] * 0.6 + 30, 0, 255)
+    photo = np.repeat(g[..., None], 3, 2).astype(np.uint8)
+    mask = np.zeros((h, w), np.uint8)
+    mask[150:] = 255
+    mask[200:, 150:250] = 0
+    mask[260:, 300:] = 0
+    assert is_achromatic(photo)
+    tex = predict_reflection(photo, mask, load_net()).astype(np.int16)
+    assert (tex.max(-1) - tex.min(-1)).max() == 0
+    water = mask >= 128
+    assert np.corrcoef(tex[..., 0][water], photo[..., 0][water].astype(float))[0, 1] > 0.3  # still the photo's pattern
+    # a colour photo is not greyed: the same photo with a faint blue tint keeps its tint
+    tint = photo.copy()
+    tint[..., 2] = np.clip(tint[..., 2].astype(np.int16) + 12, 0, 255).astype(np.uint8)
+    assert not is_achromatic(tint)
+    t2 = predict_reflection(tint, mask, load_net()).astype(np.int16)
+    assert (t2[..., 2] - t2[..., 0])[water].mean() > 3

@@ -33,6 +33,7 @@ __all__ = [
     "inpaint_non_water",
     "predict_reflection",
     "headroom",
+    "is_achromatic",
 ]
 
 #: Headroom of the colour-normalised network's texture (:func:`headroom`): the brightest
@@ -200,6 +201,14 @@ def headroom(tex: np.ndarray, water: np.ndarray) -> np.ndarray:
     return tex
 
 
+def is_achromatic(photo: np.ndarray, tolerance: int = 2) -> bool:
+    """Whether an (H, W, 3) uint8 photo is black and white (grey, or grey stored as RGB, JPEG
+    noise allowed): 99% of its pixels have channels within ``tolerance`` levels of each other."""
+    a = photo.astype(np.int16)
+    spread = a.max(axis=-1) - a.min(axis=-1)
+    return float(np.percentile(spread, 99)) <= tolerance
+
+
 def predict_reflection(
     photo: np.ndarray,
     mask: np.ndarray,
@@ -248,6 +257,10 @@ def predict_reflection(
         tex = tex * (mu / level)
     if unet:
         tex = headroom(tex, water & (wsum > 0))
+    if is_achromatic(p_small):
+        # A black-and-white photo has no colour to reflect: whatever hue the network adds is its
+        # own (the shipped weights gave a grey photo green-magenta casts up to 22 levels).
+        tex = np.repeat(tex.mean(axis=-1, keepdims=True), 3, axis=-1)
     tex8 = np.clip(np.round(tex * 255.0), 0, 255).astype(np.uint8)
     tex8 = inpaint_non_water(tex8, ~water | (wsum <= 0), radius=s.inpaint_radius, coarse_size=s.inpaint_size)
     if scale < 1.0:
