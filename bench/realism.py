@@ -150,11 +150,9 @@ def _horizon_row(params, height: int) -> float:
 
 
 def _energies(images, params_by_name: dict, backbone) -> dict:
-    from stillwave.fit.energy import Energy
+    from stillwave.fit.energy import FINE_SHARE, Energy
 
     out: dict = {}
-    from stillwave.fit.energy import FINE_SHARE
-
     for variant in ("full", "full256"):  # with the fit's default detail term (crop and shown-scale windows)
         en = Energy(images, variant, backbone=backbone, fine_share=FINE_SHARE)
         for name, p in params_by_name.items():

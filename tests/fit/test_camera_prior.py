@@ -190,13 +190,13 @@ def test_best_ranks_with_the_prior_and_reports_the_energy_without_it():
         def coverage(self, p):
             return 1.0
 
-        def score(self, frames):
+        def score(self, frames, fine=None):
             return SimpleNamespace(energy=np.asarray(frames, float))
 
     cam = CameraPrior.for_photo(1000, 667)
     g = GeometryProblem(_E(), Params(), camera=cam)
     wide, normal = Params(fov=85.0, height=40.0, angle=88.0), Params(fov=50.0, height=40.0, angle=88.0)
-    e = g.score(([0.30, 0.40], [wide, normal], np.zeros((2, 8))))
+    e = g.score(([0.30, 0.40], [wide, normal], np.zeros((2, 8)), None))
     assert e[0] == pytest.approx(0.30 + cam.penalty(wide)) and e[1] == pytest.approx(0.40)
     assert g.best[0][2] is normal  # 0.40 beats 0.30 + 0.31
     assert g.raw_energy(g.best[0]) == pytest.approx(0.40) and g.raw_energy(g.best[1]) == pytest.approx(0.30)

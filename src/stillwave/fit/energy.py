@@ -65,6 +65,14 @@ def _luma(frames: np.ndarray) -> np.ndarray:
     return (0.299 * f[..., 0] + 0.587 * f[..., 1] + 0.114 * f[..., 2]) / 255.0
 
 
+def scaled_water(water: np.ndarray, k: int) -> np.ndarray:
+    """``water`` ((h, w) bool) box-downsampled by ``k``: a cell is water when most of it is (the
+    cells gradient_means averages over at that scale)."""
+    h, w = water.shape
+    hh, ww = (h // k) * k, (w // k) * k
+    return water[:hh, :ww].reshape(hh // k, k, ww // k, k).mean(axis=(1, 3)) > 0.5
+
+
 def gradient_means(frames: np.ndarray, water: np.ndarray, scales: Sequence[int] = DETAIL_SCALES) -> np.ndarray:
     """(B, len(scales)) mean luminance-gradient magnitude inside ``water`` ((h, w) bool) of
     (B, h, w, 3) frames, after box-downsampling by each scale."""
@@ -74,7 +82,7 @@ def gradient_means(frames: np.ndarray, water: np.ndarray, scales: Sequence[int] 
     for j, k in enumerate(scales):
         hh, ww = (h // k) * k, (w // k) * k
         l = lum[:, :hh, :ww].reshape(b, hh // k, k, ww // k, k).mean(axis=(2, 4))
-        m = water[:hh, :ww].reshape(hh // k, k, ww // k, k).mean(axis=(1, 3)) > 0.5
+        m = scaled_water(water, k)
         if not m.any():
             continue
         gy, gx = np.gradient(l, axis=(1, 2))

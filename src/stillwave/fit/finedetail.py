@@ -25,6 +25,7 @@ import numpy as np
 
 from ..masks import WATER_THRESHOLD
 from ..params import Params
+from .energy import gradient_means, scaled_water
 
 __all__ = ["FineDetail", "FINE_GRID", "FINE_WINDOW", "FINE_WINDOWS", "FINE_SCALES", "VIDEO_LINES", "pick_windows"]
 
@@ -82,6 +83,7 @@ class _Level:
     images: object  #: SceneImages at this level's resolution
     windows: list  #: normalised (x0, y0, x1, y1)
     water: list  #: per window (F, F) bool
+    weights: np.ndarray  #: (n_windows, len(FINE_SCALES)) water cells per window and scale (pooling weights)
     target: np.ndarray  #: (len(FINE_SCALES),) the photo's pooled gradient means
 
 
@@ -109,8 +111,9 @@ class FineDetail:
             wins = [(x / iw, y / ih, (x + self.size) / iw, (y + self.size) / ih) for x, y in corners]
             water = [im.mask[y : y + self.size, x : x + self.size] >= WATER_THRESHOLD for x, y in corners]
             crops = np.stack([im.photo[y : y + self.size, x : x + self.size] for x, y in corners])
-            target = self._pool(crops[:, None], water)[0]
-            self.levels.append(_Level(im, wins, water, target))
+            weights = np.array([[float(scaled_water(m, f).sum()) for f in FINE_SCALES] for m in water])
+            target = self._pool(crops[:, None], water, weights)[0]
+            self.levels.append(_Level(im, wins, water, weights, target))
         self.target = np.concatenate([lv.target for lv in self.levels]) if self.levels else np.zeros(0)
 
     @property
@@ -118,21 +121,11 @@ class FineDetail:
         return bool(self.levels)
 
     @staticmethod
-    def _pool(frames: np.ndarray, water: Sequence[np.ndarray]) -> np.ndarray:
-        """(B, len(FINE_SCALES)) gradient means pooled over windows: frames (n_win, B, F, F, 3)."""
-        from .energy import gradient_means
-
-        n_win, b = frames.shape[:2]
-        num = np.zeros((b, len(FINE_SCALES)))
-        den = np.zeros(len(FINE_SCALES))
-        for k in range(n_win):
-            g = gradient_means(frames[k], water[k], FINE_SCALES)
-            for j, f in enumerate(FINE_SCALES):
-                n = float((water[k][: (len(water[k]) // f) * f, : (water[k].shape[1] // f) * f]
-                           .reshape(len(water[k]) // f, f, water[k].shape[1] // f, f).mean(axis=(1, 3)) > 0.5).sum())
-                num[:, j] += g[:, j] * n
-                den[j] += n
-        return num / np.maximum(den, 1.0)[None]
+    def _pool(frames: np.ndarray, water: Sequence[np.ndarray], weights: np.ndarray) -> np.ndarray:
+        """(B, len(FINE_SCALES)) gradient means pooled over windows, each weighted by its water
+        cells at that scale: frames (n_win, B, F, F, 3)."""
+        g = np.stack([gradient_means(frames[k], water[k], FINE_SCALES) for k in range(frames.shape[0])])
+        return (g * weights[:, None, :]).sum(axis=0) / np.maximum(weights.sum(axis=0), 1.0)[None]
 
     def grads(self, params: Sequence[Params]) -> np.ndarray:
         """(B, n_levels * len(FINE_SCALES)) the candidates' pooled gradient means (colours as given)."""
@@ -143,5 +136,5 @@ class FineDetail:
         for lv in self.levels:
             frames = render_windows(lv.images, params, self.time, windows=lv.windows, size=(self.size, self.size),
                                     settings=self.settings)
-            out.append(self._pool(frames, lv.water))
+            out.append(self._pool(frames, lv.water, lv.weights))
         return np.concatenate(out, axis=1) if out else np.zeros((len(params), 0))

@@ -192,9 +192,8 @@ class GeometryProblem:
         return frames, ps, np.array(x), self.energy.fine_grads(ps)
 
     def score(self, rendered) -> np.ndarray:
-        frames, ps, x, *fine = rendered
-        fine = fine[0] if fine else None
-        raw = (self.energy.score(frames) if fine is None else self.energy.score(frames, fine)).energy
+        frames, ps, x, fine = rendered
+        raw = self.energy.score(frames, fine).energy
         # a camera whose horizon cuts through the water leaves part of it as the untouched
         # photo, which would score as a perfect match there: penalise the uncovered share
         e = raw + np.array([self.prior(p) for p in ps])
