@@ -96,8 +96,12 @@ def test_calm_water_gives_back_its_source_texture(weights):
     # up to the colour the water hides, the texture is the source's
     l1_affine = float(np.mean([np.abs(_affine_fit(pi, yi) - yi).mean() for pi, yi in zip(p, y)]))
     assert l1_affine < 0.05, l1_affine
-    # and it stays sharp: the horizontal gradient energy, relative to the brightness, is not
-    # washed out
-    gp = np.abs(np.diff(p / max(float(p.mean()), 1e-6), axis=2)).mean()
-    gy = np.abs(np.diff(y / max(float(y.mean()), 1e-6), axis=2)).mean()
+    # and it stays sharp: the horizontal gradient energy is not washed out (for the colour-
+    # normalised network relative to the brightness, which it leaves to the fit's water colour;
+    # the plain one is held to the absolute figure, as before the colour network existed)
+    if float(net.cfg.norm_ref) == 0.0:
+        gp, gy = np.abs(np.diff(p, axis=2)).mean(), np.abs(np.diff(y, axis=2)).mean()
+    else:
+        gp = np.abs(np.diff(p / max(float(p.mean()), 1e-6), axis=2)).mean()
+        gy = np.abs(np.diff(y / max(float(y.mean()), 1e-6), axis=2)).mean()
     assert gp > 0.3 * gy, (gp, gy)
