@@ -150,8 +150,10 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
         raise InputError(f"output {out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not (s.force or s.resume):
         raise InputError(f"{out} is not empty; pass --resume to continue the run there or --force to start over")
-    if not (s.seconds > 0 and s.fps > 0 and s.budget_seconds > 0):
-        raise InputError("--seconds, --fps and --budget-seconds must be positive")
+    if not s.budget_seconds > 0:
+        raise InputError("--budget-seconds must be positive")
+    from .render.video import check_rate  # lazily: the renderer pulls numba
+    check_rate(s.seconds, s.fps)
     if s.size is not None:
         from .render.video import parse_size
 

@@ -36,7 +36,7 @@ def register(sub) -> None:
     p.add_argument("--max-evals", type=int, default=None, help="also stop the search after this many evaluations (reproducible runs)")
     p.add_argument("--size", metavar="WxH", help="video size (default: the photo's, longest side at most 1920)")
     p.add_argument("--seconds", type=float, default=8.0, help="loop length (default 8)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30, at most 120)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="edit a fitted parameter before rendering (repeatable)")
     p.add_argument("--ball", action="append", default=[], metavar="U,V[,RADIUS[,COLOUR]]",
                    help="a beach ball floating on the water at photo point U,V (0..1, on the water), RADIUS metres "

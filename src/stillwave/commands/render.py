@@ -34,7 +34,7 @@ def register(sub) -> None:
     p.add_argument("scene", metavar="DIR", help="scene folder")
     p.add_argument("-o", "--out", required=True, metavar="OUT", help="output file: .mp4 .webm .gif .webp or .png")
     p.add_argument("--seconds", type=float, default=8.0, help="loop length in seconds (default 8)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30, at most 120)")
     p.add_argument("--size", metavar="WxH", help="output size (default: the photo's, longest side at most 1920); another aspect is centre-cropped")
     p.add_argument("--time", type=float, default=0.0, help="time of a .png still, in seconds (default 0)")
     p.add_argument("--ball", action="append", default=[], metavar="U,V[,RADIUS[,COLOUR]]",
@@ -60,8 +60,8 @@ def run(args) -> int:
         raise InputError(f"output folder does not exist: {out.parent}")
     if out.is_dir():
         raise InputError(f"output {out} is a folder; give a file name such as {out / 'loop.mp4'}")
-    if not (args.seconds > 0 and args.fps > 0):
-        raise InputError("--seconds and --fps must be positive")
+    from ..render.video import check_rate  # lazily: the renderer pulls numba
+    check_rate(args.seconds, args.fps)
     scene = Scene.open(args.scene)
     params = chosen_params(scene, args.params, args.set, args.index, quiet=args.quiet)
     if args.ball and args.no_balls:

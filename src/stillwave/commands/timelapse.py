@@ -41,7 +41,7 @@ def register(sub) -> None:
     p.add_argument("--seconds-per-look", type=float, default=4.0, help="video seconds per look (default 4)")
     p.add_argument("--hold", type=float, default=1.0, help="seconds a look is shown before fading to the next (default 1)")
     p.add_argument("--size", metavar="WxH", help="video size (default: the photo's, longest side at most 1920)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30, at most 120)")
     p.add_argument("--budget-seconds", type=float, default=30.0, help="parameter search time per look (default 30)")
     p.add_argument("--max-evals", type=int, default=None, help="also stop each search after this many evaluations (reproducible runs)")
     p.add_argument("--seed", type=int, default=0, help="seed of the searches, the transfer's samples and the waves (default 0)")

@@ -22,7 +22,7 @@ from ..scene import Scene, as_scene
 from . import RenderSettings, SceneImages, render_frame
 from .balls import Ball, check_balls_on_water
 from .camera import Camera
-from .video import (STILL_FORMATS, VIDEO_FORMATS, default_size, fit_window, images_for_output, iter_loop_frames,
+from .video import (STILL_FORMATS, check_rate, VIDEO_FORMATS, default_size, fit_window, images_for_output, iter_loop_frames,
                     loop_times, write_still, write_video)
 
 __all__ = ["VideoSettings", "StillSettings", "RenderOutput", "render_video", "render_still", "scene_images",
@@ -171,8 +171,7 @@ def render_video(scene: Scene | str | Path, out: str | Path, settings: VideoSett
     """Render a seamless loop (.mp4 H.264 yuv420p, .webm, .gif, .webp) of the scene's water.
     .mp4 and .webm need even sides: an odd side is made one pixel smaller (said through ``notify``).
     ``progress``: a tqdm bar on stderr."""
-    if not (settings.seconds > 0 and settings.fps > 0):
-        raise InputError("--seconds and --fps must be positive")
+    check_rate(settings.seconds, settings.fps)
     out, params, size, rs, images, balls = _prepare(scene, out, settings, VIDEO_FORMATS, params, notify)
     ext = out.suffix.lower()
     t0 = time.perf_counter()

@@ -21,6 +21,7 @@ import numba as nb
 import numpy as np
 
 from ..errors import InputError
+from .video import check_rate
 from ..scene import Scene, as_scene
 from . import RenderSettings, SceneImages, render_frame
 from .frames import _backdrop
@@ -43,8 +44,7 @@ class TimelapseVideoSettings:
     march_steps: int = 32
 
     def validate(self) -> None:
-        if not (self.seconds_per_look > 0 and self.fps > 0):
-            raise InputError("--seconds-per-look and --fps must be positive")
+        check_rate(self.seconds_per_look, self.fps, "--seconds-per-look")
         if not 0 <= self.hold < self.seconds_per_look:
             raise InputError(f"--hold must be at least 0 and less than --seconds-per-look ({self.seconds_per_look:g})")
 

@@ -54,6 +54,19 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+#: Highest frame rate a loop may have: what displays show (120 Hz); more only multiplies the frames.
+MAX_FPS = 120.0
+
+
+def check_rate(seconds: float, fps: float, seconds_flag: str = "--seconds") -> None:
+    """InputError unless ``seconds`` and ``fps`` are positive numbers and ``fps`` <= MAX_FPS."""
+    if not (seconds > 0 and fps > 0):  # also False for NaN
+        raise InputError(f"{seconds_flag} and --fps must be positive")
+    if not fps <= MAX_FPS:
+        raise InputError(f"--fps {fps:g}: at most {MAX_FPS:g} frames per second (no display shows more; "
+                         f"{fps:g} fps for {seconds:g} s would be {fps * seconds:.0f} frames to render)")
+
+
 def output_resolution(photo_size: tuple[int, int], size: tuple[int, int], window: Sequence[float]) -> tuple[int, int] | None:
     """The resolution (w, h) the scene's images are shrunk to for an output of ``size`` showing
     ``window`` of the frame (images_for_output); None where they are no larger than needed."""

@@ -118,8 +118,10 @@ class TimelapseSettings:
                 f"a photo and a texture in the viewer); make several time-lapses of fewer looks")
         if self.transfer not in _transfer_methods():
             raise InputError(f"unknown colour transfer {self.transfer!r}; use one of {', '.join(_transfer_methods())}")
-        if not (self.seconds_per_look > 0 and self.fps > 0 and self.budget_seconds > 0):
-            raise InputError("--seconds-per-look, --fps and --budget-seconds must be positive")
+        if not self.budget_seconds > 0:
+            raise InputError("--budget-seconds must be positive")
+        from ..render.video import check_rate  # lazily: the renderer pulls numba
+        check_rate(self.seconds_per_look, self.fps, "--seconds-per-look")
         if not 0 <= self.hold < self.seconds_per_look:
             raise InputError(f"--hold must be at least 0 and less than --seconds-per-look ({self.seconds_per_look:g})")
         if self.max_evals is not None and self.max_evals < 1:
