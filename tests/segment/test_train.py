@@ -44,3 +44,22 @@ def test_init_checkpoint_averages_the_weights_and_keeps_the_step(tmp_path):
     assert st["step"] == 771 and st["init"]["average_weight"] == 0.3
     k = next(k for k, v in a.items() if v.is_floating_point() and v.abs().sum() > 0)
     torch.testing.assert_close(st["net"][k], 0.7 * a[k] + 0.3 * b[k])
+
+
+def test_init_checkpoint_from_exported_weights_takes_their_step_and_no_optimiser(tmp_path):
+    from stillwave.segment.build import save_water_weights
+    from stillwave_train.segment.train import _init_checkpoint
+
+    net = build_random_water(4)
+    save_water_weights(net, tmp_path / "w.safetensors")
+    (tmp_path / "w.json").write_text(json.dumps({"steps": 900}))
+    _init_checkpoint(tmp_path / "c.pt", tmp_path / "w.safetensors", None, 0.5)
+    st = torch.load(tmp_path / "c.pt", weights_only=False)
+    assert st["step"] == 900 and "opt" not in st and st["rng"] is None
+    fresh = build_random_water(0)
+    fresh.load_state_dict(st["net"])  # the same names and shapes as the network's own
+    ref = net.state_dict()
+    for k, v in st["net"].items():
+        if v.is_floating_point():
+            assert v.dtype == torch.float32
+            torch.testing.assert_close(v, ref[k].float().half().float())

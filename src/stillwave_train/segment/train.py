@@ -255,7 +255,8 @@ def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, min
     if ckpt.exists():
         st = torch.load(ckpt, weights_only=False)  # our own file, written below
         net.load_state_dict(st["net"])
-        opt.load_state_dict(st["opt"])
+        if "opt" in st:  # not in a checkpoint made from exported weights (--init-from FILE.safetensors)
+            opt.load_state_dict(st["opt"])
         step, rng_state = st["step"], st["rng"]
         _log(f"resumed from {ckpt} at step {step}")
     # --restart: a new cosine cycle from the resumed step to max_steps (a warm restart of a
@@ -323,7 +324,18 @@ def _init_checkpoint(ckpt: Path, src: Path, average: Path | None, w: float) -> N
     its weights optionally averaged with `average`'s (weight w), e.g. the shipped "soup"."""
     import torch
 
-    st = torch.load(src, weights_only=False)
+    if src.suffix == ".safetensors":
+        # Exported weights (e.g. the shipped segment_water.safetensors, float16): the weights
+        # only, as float32; the step from its .json record (so --restart starts the new cosine
+        # cycle there); no optimiser state (AdamW starts afresh) and no sampler state.
+        from stillwave.segment.build import load_water_state
+
+        side = src.with_suffix(".json")
+        steps = int(json.loads(side.read_text()).get("steps", 0)) if side.is_file() else 0
+        st = {"net": {k: v.float() if v.is_floating_point() else v for k, v in load_water_state(src).items()},
+              "step": steps, "rng": None}
+    else:
+        st = torch.load(src, weights_only=False)
     if average is not None:
         other = torch.load(average, weights_only=False)["net"]
         st["net"] = _blend(st["net"], other, w)
@@ -446,7 +458,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--mine-weights", type=Path, default=None,
                     help="mining: safetensors file of the network that scores the candidates (default: the shipped weights)")
     ap.add_argument("--init-from", type=Path, default=None,
-                    help="a new CACHE with no checkpoint starts from this checkpoint file (its step and optimiser state)")
+                    help="a new CACHE with no checkpoint starts from this checkpoint file (its step and optimiser state), "
+                         "or from exported .safetensors weights (the step from their .json; a fresh optimiser)")
     ap.add_argument("--init-average", type=Path, default=None,
                     help="with --init-from: start from the average of its weights and this checkpoint's (--init-average-weight)")
     ap.add_argument("--init-average-weight", type=float, default=0.5, help="with --init-average: that checkpoint's weight")
