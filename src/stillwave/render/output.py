@@ -22,7 +22,7 @@ from ..scene import Scene, as_scene
 from . import RenderSettings, SceneImages, render_frame
 from .balls import Ball, check_balls_on_water
 from .camera import Camera
-from .video import (STILL_FORMATS, check_rate, VIDEO_FORMATS, default_size, fit_window, images_for_output, iter_loop_frames,
+from .video import (STILL_FORMATS, VIDEO_FORMATS, check_rate, default_size, fit_window, images_for_output, iter_loop_frames,
                     loop_times, write_still, write_video)
 
 __all__ = ["VideoSettings", "StillSettings", "RenderOutput", "render_video", "render_still", "scene_images",

@@ -21,10 +21,10 @@ import numba as nb
 import numpy as np
 
 from ..errors import InputError
-from .video import check_rate
 from ..scene import Scene, as_scene
 from . import RenderSettings, SceneImages, render_frame
 from .frames import _backdrop
+from .video import check_rate
 from .video import VIDEO_FORMATS, default_size, fit_window, images_for_output, loop_times, parallel_frames, write_video
 
 __all__ = ["TimelapseVideoSettings", "render_timelapse", "look_weights", "look_images", "render_look_still"]
