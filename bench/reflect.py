@@ -97,6 +97,16 @@ def quality(args) -> dict:
     # realism_judge's l1_gain (best per-channel gain: colour and brightness are the fit's)
     res["l1_gain_heldout"] = l1_gain(np.clip(predict_pairs(net, x8, m), 0, None), y, m)
     res["l1_gain_identity"] = l1_gain(x, y, m)
+    st = _settings(None, args.photo_share, args.photo_blur)
+    if st.photo_share > 0:
+        # the same texture with the photo's share mixed in as predict_reflection does (the pairs'
+        # patches taken as 224 px of a 4:3 photo at the 1024-px work size: 768 lines)
+        from stillwave.reflect.infer import mix_photo
+
+        raw = np.clip(predict_pairs(net, x8, m), 0, None)
+        mixed = np.stack([mix_photo(t, xx, mm.astype(np.float32), mm >= 0.5, st.photo_share, st.photo_blur * 768 / 224)
+                          for t, xx, mm in zip(raw, x8, m)])
+        res["l1_gain_heldout_mixed"] = l1_gain(mixed, y, m)
     blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}
     best = min(blur, key=blur.get)
     res["l1_blur"], res["blur_sigma_px"] = blur[best], best
@@ -125,7 +135,15 @@ AUTHORS = REPO.parent / "shared" / "authors-demo"
 JUDGE = REPO.parent / "shared" / "tools" / "realism_judge.py"
 
 
-def authors(weights: str | None, look: Path | None = None, balance: float | None = None) -> dict:
+def _settings(balance: float | None = None, photo_share: float | None = None, photo_blur: float | None = None):
+    from stillwave.reflect.settings import InferSettings
+
+    kw = {k: v for k, v in (("balance", balance), ("photo_share", photo_share), ("photo_blur", photo_blur)) if v is not None}
+    return InferSettings(**kw)
+
+
+def authors(weights: str | None, look: Path | None = None, balance: float | None = None,
+            photo_share: float | None = None, photo_blur: float | None = None) -> dict:
     """Issue 14: on the paper authors' own scenes (../shared/authors-demo: their photo, mask and
     texture), our texture from their photo and mask against their texture with
     ../shared/tools/realism_judge.py's texture mode: l1_gain (best per-channel gain), the same
@@ -145,9 +163,9 @@ def authors(weights: str | None, look: Path | None = None, balance: float | None
 
     from stillwave.io import load_photo
     from stillwave.reflect.build import load_net
-    from stillwave.reflect.infer import InferSettings, predict_reflection
+    from stillwave.reflect.infer import predict_reflection
 
-    settings = InferSettings() if balance is None else InferSettings(balance=balance)
+    settings = _settings(balance, photo_share, photo_blur)
     spec = importlib.util.spec_from_file_location("realism_judge", JUDGE)
     judge = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(judge)
@@ -281,6 +299,11 @@ def main() -> int:
         "--balance", type=float, default=None,
         help="InferSettings.balance for the authors' scenes (default: InferSettings' own; 0 = off)",
     )
+    ap.add_argument("--photo-share", type=float, default=None,
+                    help="InferSettings.photo_share (default: InferSettings' own): the share of the texture "
+                         "taken from the de-rippled photo; also scored on the held-out pairs")
+    ap.add_argument("--photo-blur", type=float, default=None,
+                    help="InferSettings.photo_blur (default: InferSettings' own), px per 1024 of the height")
     ap.add_argument(
         "--look", type=Path, default=None,
         help="write photo | authors' texture | ours per authors' scene into this folder (e.g. bench/results/look; never commit it)",
@@ -303,13 +326,14 @@ def main() -> int:
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__, "load_avg_1min": round(os.getloadavg()[0], 2)},
         "weights_sha256": sha256_file(wpath)[:16],
         "balance": args.balance,
+        "infer_settings": {k: v for k, v in vars(_settings(args.balance, args.photo_share, args.photo_blur)).items()},
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip(),
     }
     if not args.skip_quality:
         res.update(quality(args))
         res["network_beats_baselines"] = bool(res["l1_heldout"] < min(res["l1_identity"], res["l1_blur"]))
     if not args.skip_authors:
-        res.update(authors(args.weights, args.look, args.balance))
+        res.update(authors(args.weights, args.look, args.balance, args.photo_share, args.photo_blur))
     if not args.skip_speed:
         res.update(speed(4032, 3024, args.repeat, args.weights))
         if args.eightk:

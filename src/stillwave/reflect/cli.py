@@ -38,6 +38,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="plain weights only: scale the water's mean colour to this grey level before the network and "
         f"give the photo's colours back after it (default {InferSettings.balance}; 0 = off)",
     )
+    p.add_argument(
+        "--photo-share",
+        type=float,
+        default=InferSettings.photo_share,
+        help="share of the texture taken from the photo itself, de-rippled by a small blur and brought to the "
+        f"network's mean colour; the rest is the network's (default {InferSettings.photo_share}; 0 = the network alone, "
+        "1 = the blurred photo alone)",
+    )
+    p.add_argument(
+        "--photo-blur",
+        type=float,
+        default=InferSettings.photo_blur,
+        help=f"the blur of that share, pixels per 1024 of the photo's height (default {InferSettings.photo_blur})",
+    )
     p.add_argument("--threads", type=int, default=0, help="torch threads (0 = torch's default)")
     p.set_defaults(func=run)
 
@@ -47,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
 
     out = reflect_scene(args.scene, ReflectSettings(work_size=args.work_size, weights=args.weights,
                                                     check_sha256=not args.no_check, threads=args.threads,
-                                                    balance=args.balance))
+                                                    balance=args.balance, photo_share=args.photo_share,
+                                                    photo_blur=args.photo_blur))
     w, h = out.size
     print(f"wrote {out.reflection} ({w}x{h}, {out.seconds:.1f} s)")
     return 0

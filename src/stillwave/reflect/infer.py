@@ -33,6 +33,7 @@ __all__ = [
     "inpaint_non_water",
     "predict_reflection",
     "headroom",
+    "mix_photo",
     "is_achromatic",
 ]
 
@@ -201,6 +202,28 @@ def headroom(tex: np.ndarray, water: np.ndarray) -> np.ndarray:
     return tex
 
 
+def mix_photo(tex: np.ndarray, photo: np.ndarray, weight: np.ndarray, water: np.ndarray, share: float,
+              blur: float) -> np.ndarray:
+    """(1 - share) x the network's texture + share x the photo de-rippled: a Gaussian blur of
+    ``blur`` pixels per 1024 of the height, normalised inside the water (``weight``, 0-1), with
+    each channel scaled so that its mean over ``water`` is the texture's (the texture's
+    brightness is the network's: the photo's darker, tinted water is not what is reflected).
+    tex: (H, W, 3) float32; photo: (H, W, 3) uint8 at the same size."""
+    if not 0.0 <= share <= 1.0:
+        raise ValueError(f"photo_share must be in [0, 1], got {share!r}")
+    if blur < 0:
+        raise ValueError(f"photo_blur must be >= 0, got {blur!r}")
+    if not water.any() or share == 0.0:
+        return tex
+    p = photo.astype(np.float32) / 255.0
+    sig = blur * photo.shape[0] / 1024.0
+    if sig > 0:
+        den = cv2.GaussianBlur(weight, (0, 0), sig)
+        p = cv2.GaussianBlur(p * weight[..., None], (0, 0), sig) / np.maximum(den, 1e-6)[..., None]
+    gain = tex[water].mean(axis=0) / np.maximum(p[water].mean(axis=0), 1e-6)
+    return ((1.0 - share) * tex + share * p * gain).astype(np.float32)
+
+
 def is_achromatic(photo: np.ndarray, tolerance: int = 2) -> bool:
     """Whether an (H, W, 3) uint8 photo is black and white (grey, or grey stored as RGB, JPEG
     noise allowed): 99% of its pixels have channels within ``tolerance`` levels of each other."""
@@ -255,6 +278,8 @@ def predict_reflection(
     tex, wsum = stitch_patches(x, water, predict, overlap=s.overlap, sigma=s.sigma, batch=s.batch)
     if level > 0:
         tex = tex * (mu / level)
+    if s.photo_share > 0:
+        tex = mix_photo(tex, p_small, m_f, water & (wsum > 0), s.photo_share, s.photo_blur)
     if unet:
         tex = headroom(tex, water & (wsum > 0))
     if is_achromatic(p_small):

@@ -35,3 +35,9 @@ class InferSettings:
     mean colour is this grey level, and multiplies the prediction back by the same per-channel
     factors (a per-channel gain of the input cannot be told apart from the water colour, so the
     network is shown a balanced water and the photo's colours come back); 0 = the photo as is"""
+    photo_share: float = 0.5
+    """share of the texture taken from the photo itself, de-rippled (a Gaussian blur of
+    ``photo_blur`` inside the water) and brought to the network's per-channel mean; the rest is
+    the network's. 0 = the network alone"""
+    photo_blur: float = 2.0
+    """standard deviation of that blur, in pixels per 1024 of the height"""

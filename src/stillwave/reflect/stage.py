@@ -32,12 +32,25 @@ class ReflectSettings:
     balance: float = InferSettings.balance
     """plain weights only: show the network its water at this grey mean colour and give the
     photo's colours back (0 = off; InferSettings.balance)"""
+    photo_share: float = InferSettings.photo_share
+    """share of the texture taken from the photo itself, de-rippled and brought to the network's
+    mean colour (0 = the network alone; InferSettings.photo_share)"""
+    photo_blur: float = InferSettings.photo_blur
+    """the de-rippling blur of that share, pixels per 1024 of the height"""
+
+    def infer_settings(self) -> InferSettings:
+        return InferSettings(work_size=self.work_size, balance=self.balance, photo_share=self.photo_share,
+                             photo_blur=self.photo_blur)
 
     def validate(self) -> None:
         if self.work_size < 0 or (0 < self.work_size < 224):
             raise InputError(f"--work-size must be 0 or at least 224, got {self.work_size}")
         if not 0.0 <= self.balance <= 1.0:
             raise InputError(f"--balance must be in [0, 1], got {self.balance}")
+        if not 0.0 <= self.photo_share <= 1.0:
+            raise InputError(f"--photo-share must be in [0, 1], got {self.photo_share}")
+        if not 0.0 <= self.photo_blur <= 64.0:
+            raise InputError(f"--photo-blur must be in [0, 64] pixels per 1024 of the height, got {self.photo_blur}")
         if self.threads < 0:
             raise InputError(f"--threads must be 0 or positive, got {self.threads}")
 
@@ -67,11 +80,12 @@ def reflect_scene(scene: Scene | str | Path, settings: ReflectSettings = Reflect
     mask = scene.mask()
     net = load_net(settings.weights, check_sha256=settings.check_sha256)
     t0 = time.perf_counter()
-    tex = predict_reflection(photo, mask, net, InferSettings(work_size=settings.work_size, balance=settings.balance))
+    tex = predict_reflection(photo, mask, net, settings.infer_settings())
     dt = time.perf_counter() - t0
     scene.set_reflection(tex, source="network")
     scene.record("reflection", source="network", weights=str(settings.weights or "bundled"),
-                 work_size=settings.work_size, balance=settings.balance, seconds=round(dt, 2))
+                 work_size=settings.work_size, balance=settings.balance, photo_share=settings.photo_share,
+                 photo_blur=settings.photo_blur, seconds=round(dt, 2))
     scene.save()
     h, w = tex.shape[:2]
     return ReflectOutput(scene.file(REFLECTION_FILE), (w, h), dt)
