@@ -24,7 +24,7 @@ from ..tiling import patch_origins
 
 __all__ = [
     "PatchSettings", "SegmentResult", "NetPredictor", "onnx_bytes", "onnxruntime_available", "segment_water", "water_probability",
-    "pyramid_sizes", "patch_origins", "guided_upscale", "sharpen",
+    "pyramid_sizes", "patch_origins", "guided_upscale", "sharpen", "confine_soft_edge", "drop_unsure_bodies",
 ]
 
 #: A predictor maps a batch of patches (B, P, P, 3) uint8 sRGB to (B, P, P) float32 in [0, 1].
@@ -60,6 +60,9 @@ class PatchSettings:
     """output tile side for the guided filter (bounds memory on 8K and larger photos)"""
     drop_unsure: bool = True
     """remove separate water bodies the network is nowhere sure of (drop_unsure_bodies)"""
+    soft_band: float = 3.0
+    """soft mask values (below 128) farther from any water (128 and above) than this many
+    guided-filter radii are set to 0 (confine_soft_edge); 0 keeps them all"""
 
 
 @dataclass
@@ -169,6 +172,10 @@ def water_probability(
                           out_dtype=np.uint8)
     if s.drop_unsure:
         mask = drop_unsure_bodies(mask)
+    if s.soft_band > 0:
+        # the guided filter's radius in photo pixels (it is scaled with the upscale factor)
+        r = s.gf_radius * max(1.0, max(H, W) / max(sizes[-1]))
+        mask = confine_soft_edge(mask, s.soft_band * r)
     return SegmentResult(mask=mask, levels=sizes, patches=counts, seconds=time.perf_counter() - t0)
 
 
@@ -226,6 +233,45 @@ def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER, max_pixels: int
     out = mask.copy()
     out[gone > 0] = 0
     return out
+
+
+def confine_soft_edge(mask: np.ndarray, band: float, tile_rows: int = 512) -> np.ndarray:
+    """``mask`` (uint8, modified in place and returned) with every soft value below 128 that lies
+    farther than about ``band`` pixels from any pixel of 128 or more set to 0.
+
+    The guided filter gives the water a soft edge a few radii wide, which the renderer uses as
+    the water layer's opacity. Farther out, a faint probability the network left in the sky or
+    on land (the bundled example: up to 71/255, 100-180 px above its lake, no pixel of it at 128)
+    would be drawn as a veil of water over the photo: the render showed it as a dark triangle in
+    the sky where the texture's inpainting is dark. Pixels of 128 and above (what every IoU
+    counts) never change. The distance is measured on cells of ``f`` pixels (the band over 8):
+    up to one cell more than ``band``. Memory: a few row tiles and the reduced grid."""
+    import cv2
+
+    H, W = mask.shape
+    if band <= 0 or H == 0 or W == 0:
+        return mask
+    f = max(1, int(band // 8))
+    hc, wc = -(-H // f), -(-W // f)
+    cells = np.zeros((hc, wc), np.uint8)  # 1 where a cell holds a pixel >= 128
+    step = max(f, (tile_rows // f) * f)
+    for y0 in range(0, H, step):
+        blk = mask[y0 : y0 + step] >= 128
+        h = blk.shape[0]
+        pad = np.zeros((-(-h // f) * f, wc * f), bool)
+        pad[:h, :W] = blk
+        cells[y0 // f : y0 // f + pad.shape[0] // f] = pad.reshape(pad.shape[0] // f, f, wc, f).any(axis=(1, 3))
+    if not cells.any():
+        return mask  # no water at all: nothing to measure from (the caller decides what that means)
+    rad = int(math.ceil(band / f)) + 1
+    near = cv2.dilate(cells, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * rad + 1, 2 * rad + 1))) > 0
+    cols = np.arange(W) // f
+    for y0 in range(0, H, step):
+        rows = np.arange(y0, min(H, y0 + step)) // f
+        far = ~near[rows][:, cols]
+        blk = mask[y0 : y0 + step]
+        blk[far & (blk < 128)] = 0
+    return mask
 
 
 def sharpen(p: np.ndarray, gain: float) -> np.ndarray:
