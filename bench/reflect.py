@@ -95,7 +95,8 @@ def quality(args) -> dict:
     res["l1_heldout"] = water_l1(p_full, y, m)
     res["l1_identity"] = water_l1(x, y, m)
     # realism_judge's l1_gain (best per-channel gain: colour and brightness are the fit's)
-    res["l1_gain_heldout"] = l1_gain(np.clip(predict_pairs(net, x8, m), 0, None), y, m)
+    raw = np.clip(predict_pairs(net, x8, m), 0, None)
+    res["l1_gain_heldout"] = l1_gain(raw, y, m)
     res["l1_gain_identity"] = l1_gain(x, y, m)
     st = _settings(None, args.photo_share, args.photo_blur)
     if st.photo_share > 0:
@@ -103,7 +104,6 @@ def quality(args) -> dict:
         # patches taken as 224 px of a 4:3 photo at the 1024-px work size: 768 lines)
         from stillwave.reflect.infer import mix_photo
 
-        raw = np.clip(predict_pairs(net, x8, m), 0, None)
         mixed = np.stack([mix_photo(t, xx, mm.astype(np.float32), mm >= 0.5, st.photo_share, st.photo_blur * 768 / 224)
                           for t, xx, mm in zip(raw, x8, m)])
         res["l1_gain_heldout_mixed"] = l1_gain(mixed, y, m)
@@ -326,7 +326,7 @@ def main() -> int:
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__, "load_avg_1min": round(os.getloadavg()[0], 2)},
         "weights_sha256": sha256_file(wpath)[:16],
         "balance": args.balance,
-        "infer_settings": {k: v for k, v in vars(_settings(args.balance, args.photo_share, args.photo_blur)).items()},
+        "infer_settings": vars(_settings(args.balance, args.photo_share, args.photo_blur)),
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip(),
     }
     if not args.skip_quality:

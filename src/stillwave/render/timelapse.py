@@ -24,8 +24,8 @@ from ..errors import InputError
 from ..scene import Scene, as_scene
 from . import RenderSettings, SceneImages, render_frame
 from .frames import _backdrop
-from .video import check_rate
-from .video import VIDEO_FORMATS, default_size, fit_window, images_for_output, loop_times, parallel_frames, write_video
+from .video import (VIDEO_FORMATS, check_rate, default_size, fit_window, images_for_output, loop_times, parallel_frames,
+                    write_video)
 
 __all__ = ["TimelapseVideoSettings", "render_timelapse", "look_weights", "look_images", "render_look_still"]
 
