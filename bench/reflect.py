@@ -98,13 +98,15 @@ def quality(args) -> dict:
     raw = np.clip(predict_pairs(net, x8, m), 0, None)
     res["l1_gain_heldout"] = l1_gain(raw, y, m)
     res["l1_gain_identity"] = l1_gain(x, y, m)
-    st = _settings(None, args.photo_share, args.photo_blur)
-    if st.photo_share > 0:
-        # the same texture with the photo's share mixed in as predict_reflection does (the pairs'
-        # patches taken as 224 px of a 4:3 photo at the 1024-px work size: 768 lines)
-        from stillwave.reflect.infer import mix_photo
+    st = _settings(None, args.photo_share, args.photo_blur, args.dim_channel)
+    if st.photo_share > 0 or st.dim_channel > 0:
+        # the same texture with the photo's share mixed in and dim channels revived as
+        # predict_reflection does (the pairs' patches taken as 224 px of a 4:3 photo at the
+        # 1024-px work size: 768 lines)
+        from stillwave.reflect.infer import mix_photo, revive_dim_channels
 
-        mixed = np.stack([mix_photo(t, xx, mm.astype(np.float32), mm >= 0.5, st.photo_share, st.photo_blur * 768 / 224)
+        mixed = np.stack([revive_dim_channels(mix_photo(t, xx, mm.astype(np.float32), mm >= 0.5, st.photo_share,
+                                                        st.photo_blur * 768 / 224), mm >= 0.5, st.dim_channel)
                           for t, xx, mm in zip(raw, x8, m)])
         res["l1_gain_heldout_mixed"] = l1_gain(mixed, y, m)
     blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}
@@ -135,15 +137,17 @@ AUTHORS = REPO.parent / "shared" / "authors-demo"
 JUDGE = REPO.parent / "shared" / "tools" / "realism_judge.py"
 
 
-def _settings(balance: float | None = None, photo_share: float | None = None, photo_blur: float | None = None):
+def _settings(balance: float | None = None, photo_share: float | None = None, photo_blur: float | None = None,
+              dim_channel: float | None = None):
     from stillwave.reflect.settings import InferSettings
 
-    kw = {k: v for k, v in (("balance", balance), ("photo_share", photo_share), ("photo_blur", photo_blur)) if v is not None}
+    kw = {k: v for k, v in (("balance", balance), ("photo_share", photo_share), ("photo_blur", photo_blur),
+                            ("dim_channel", dim_channel)) if v is not None}
     return InferSettings(**kw)
 
 
 def authors(weights: str | None, look: Path | None = None, balance: float | None = None,
-            photo_share: float | None = None, photo_blur: float | None = None) -> dict:
+            photo_share: float | None = None, photo_blur: float | None = None, dim_channel: float | None = None) -> dict:
     """Issue 14: on the paper authors' own scenes (../shared/authors-demo: their photo, mask and
     texture), our texture from their photo and mask against their texture with
     ../shared/tools/realism_judge.py's texture mode: l1_gain (best per-channel gain), the same
@@ -165,7 +169,7 @@ def authors(weights: str | None, look: Path | None = None, balance: float | None
     from stillwave.reflect.build import load_net
     from stillwave.reflect.infer import predict_reflection
 
-    settings = _settings(balance, photo_share, photo_blur)
+    settings = _settings(balance, photo_share, photo_blur, dim_channel)
     spec = importlib.util.spec_from_file_location("realism_judge", JUDGE)
     judge = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(judge)
@@ -304,6 +308,9 @@ def main() -> int:
                          "taken from the de-rippled photo; also scored on the held-out pairs")
     ap.add_argument("--photo-blur", type=float, default=None,
                     help="InferSettings.photo_blur (default: InferSettings' own), px per 1024 of the height")
+    ap.add_argument("--dim-channel", type=float, default=None,
+                    help="InferSettings.dim_channel (default: InferSettings' own; 0 = off): dim channels take the "
+                         "luminance's structure; also scored on the held-out pairs")
     ap.add_argument(
         "--look", type=Path, default=None,
         help="write photo | authors' texture | ours per authors' scene into this folder (e.g. bench/results/look; never commit it)",
@@ -326,14 +333,14 @@ def main() -> int:
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__, "load_avg_1min": round(os.getloadavg()[0], 2)},
         "weights_sha256": sha256_file(wpath)[:16],
         "balance": args.balance,
-        "infer_settings": vars(_settings(args.balance, args.photo_share, args.photo_blur)),
+        "infer_settings": vars(_settings(args.balance, args.photo_share, args.photo_blur, args.dim_channel)),
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip(),
     }
     if not args.skip_quality:
         res.update(quality(args))
         res["network_beats_baselines"] = bool(res["l1_heldout"] < min(res["l1_identity"], res["l1_blur"]))
     if not args.skip_authors:
-        res.update(authors(args.weights, args.look, args.balance, args.photo_share, args.photo_blur))
+        res.update(authors(args.weights, args.look, args.balance, args.photo_share, args.photo_blur, args.dim_channel))
     if not args.skip_speed:
         res.update(speed(4032, 3024, args.repeat, args.weights))
         if args.eightk:

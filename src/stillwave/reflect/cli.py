@@ -52,6 +52,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=InferSettings.photo_blur,
         help=f"the blur of that share, pixels per 1024 of the photo's height (default {InferSettings.photo_blur})",
     )
+    p.add_argument(
+        "--dim-channel",
+        type=float,
+        default=InferSettings.dim_channel,
+        help="a colour channel whose mean over the water is below this fraction of the brightest one's (the red of "
+        "a deep blue lake: a few levels of noise) takes its detail partly from the luminance "
+        f"(e.g. 0.4; default {InferSettings.dim_channel} = off: closer to the paper's textures on a glacier lake, "
+        "but paler than the photo once rendered)",
+    )
     p.add_argument("--threads", type=int, default=0, help="torch threads (0 = torch's default)")
     p.set_defaults(func=run)
 
@@ -62,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     out = reflect_scene(args.scene, ReflectSettings(work_size=args.work_size, weights=args.weights,
                                                     check_sha256=not args.no_check, threads=args.threads,
                                                     balance=args.balance, photo_share=args.photo_share,
-                                                    photo_blur=args.photo_blur))
+                                                    photo_blur=args.photo_blur, dim_channel=args.dim_channel))
     w, h = out.size
     print(f"wrote {out.reflection} ({w}x{h}, {out.seconds:.1f} s)")
     return 0

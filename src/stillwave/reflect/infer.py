@@ -33,6 +33,7 @@ __all__ = [
     "inpaint_non_water",
     "predict_reflection",
     "headroom",
+    "revive_dim_channels",
     "mix_photo",
     "is_achromatic",
 ]
@@ -224,6 +225,35 @@ def mix_photo(tex: np.ndarray, photo: np.ndarray, weight: np.ndarray, water: np.
     return ((1.0 - share) * tex + share * p * gain).astype(np.float32)
 
 
+def revive_dim_channels(tex: np.ndarray, water: np.ndarray, threshold: float) -> np.ndarray:
+    """A texture whose dim channels carry the luminance's structure (issue 14).
+
+    Water absorbs red first: in a deep blue lake the photo's red channel inside the water is
+    nearly black, so the texture's red there is a few levels of noise, which any gain (the fit's
+    water colour, the renderer's light) turns into pink and cyan blotches, while what the water
+    reflects (snow, sky, rock) has structure in every channel. Each channel c keeps its mean over
+    ``water``; its structure (value / mean) becomes (1 - w) x its own + w x the luminance's (the
+    mean of the three channels, / its mean), w = max(0, 1 - r / threshold), r = its mean / the
+    brightest channel's mean. Channels with r >= threshold are unchanged; threshold 0 = off.
+    tex: (H, W, 3) float32 >= 0; water: (H, W) bool."""
+    if not 0.0 <= threshold < 1.0:
+        raise ValueError(f"dim_channel must be in [0, 1), got {threshold!r}")
+    if threshold == 0.0 or not water.any():
+        return tex
+    mu = tex[water].mean(axis=0).astype(np.float64)
+    if mu.max() <= 0:
+        return tex
+    w = np.clip(1.0 - (mu / mu.max()) / threshold, 0.0, 1.0)
+    if not w.any():
+        return tex
+    lum = tex.mean(axis=-1)
+    s_lum = lum / max(float(lum[water].mean()), 1e-9)
+    out = tex.copy()
+    for c in np.nonzero(w)[0]:
+        out[..., c] = (1.0 - w[c]) * tex[..., c] + w[c] * mu[c] * s_lum
+    return out.astype(np.float32)
+
+
 def is_achromatic(photo: np.ndarray, tolerance: int = 2) -> bool:
     """Whether an (H, W, 3) uint8 photo is black and white (grey, or grey stored as RGB, JPEG
     noise allowed): 99% of its pixels have channels within ``tolerance`` levels of each other."""
@@ -280,6 +310,7 @@ def predict_reflection(
         tex = tex * (mu / level)
     if s.photo_share > 0:
         tex = mix_photo(tex, p_small, m_f, water & (wsum > 0), s.photo_share, s.photo_blur)
+    tex = revive_dim_channels(tex, water & (wsum > 0), s.dim_channel)
     if unet:
         tex = headroom(tex, water & (wsum > 0))
     if is_achromatic(p_small):

@@ -41,3 +41,9 @@ class InferSettings:
     the network's. 0 = the network alone"""
     photo_blur: float = 2.0
     """standard deviation of that blur, in pixels per 1024 of the height"""
+    dim_channel: float = 0.0
+    """> 0: a channel whose mean over the water is below this fraction of the brightest channel's
+    (the red of a deep blue lake) takes its structure partly from the luminance instead of its own
+    near-black, noisy values (:func:`stillwave.reflect.infer.revive_dim_channels`). Off by default:
+    at 0.4 it brings the authors' glacier lake's texture closer to theirs but its automatic still
+    further from the photo (docs/REFLECT.md, eleventh session)"""

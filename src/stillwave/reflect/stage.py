@@ -37,10 +37,13 @@ class ReflectSettings:
     mean colour (0 = the network alone; InferSettings.photo_share)"""
     photo_blur: float = InferSettings.photo_blur
     """the de-rippling blur of that share, pixels per 1024 of the height"""
+    dim_channel: float = InferSettings.dim_channel
+    """a channel darker than this fraction of the brightest (mean over the water) takes its
+    structure partly from the luminance (0 = off; InferSettings.dim_channel)"""
 
     def infer_settings(self) -> InferSettings:
         return InferSettings(work_size=self.work_size, balance=self.balance, photo_share=self.photo_share,
-                             photo_blur=self.photo_blur)
+                             photo_blur=self.photo_blur, dim_channel=self.dim_channel)
 
     def validate(self) -> None:
         if self.work_size < 0 or (0 < self.work_size < 224):
@@ -51,6 +54,8 @@ class ReflectSettings:
             raise InputError(f"--photo-share must be in [0, 1], got {self.photo_share}")
         if not 0.0 <= self.photo_blur <= 64.0:
             raise InputError(f"--photo-blur must be in [0, 64] pixels per 1024 of the height, got {self.photo_blur}")
+        if not 0.0 <= self.dim_channel < 1.0:
+            raise InputError(f"--dim-channel must be in [0, 1), got {self.dim_channel}")
         if self.threads < 0:
             raise InputError(f"--threads must be 0 or positive, got {self.threads}")
 
@@ -85,7 +90,7 @@ def reflect_scene(scene: Scene | str | Path, settings: ReflectSettings = Reflect
     scene.set_reflection(tex, source="network")
     scene.record("reflection", source="network", weights=str(settings.weights or "bundled"),
                  work_size=settings.work_size, balance=settings.balance, photo_share=settings.photo_share,
-                 photo_blur=settings.photo_blur, seconds=round(dt, 2))
+                 photo_blur=settings.photo_blur, dim_channel=settings.dim_channel, seconds=round(dt, 2))
     scene.save()
     h, w = tex.shape[:2]
     return ReflectOutput(scene.file(REFLECTION_FILE), (w, h), dt)
