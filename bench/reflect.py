@@ -103,10 +103,9 @@ def quality(args) -> dict:
         # the same texture with the photo's share mixed in and dim channels revived as
         # predict_reflection does (the pairs' patches taken as 224 px of a 4:3 photo at the
         # 1024-px work size: 768 lines)
-        from stillwave.reflect.infer import mix_photo, revive_dim_channels
+        from stillwave.reflect.infer import after_stitch
 
-        mixed = np.stack([revive_dim_channels(mix_photo(t, xx, mm.astype(np.float32), mm >= 0.5, st.photo_share,
-                                                        st.photo_blur * 768 / 224), mm >= 0.5, st.dim_channel)
+        mixed = np.stack([after_stitch(t, xx, mm.astype(np.float32), mm >= 0.5, st, blur=st.photo_blur * 768 / 224)
                           for t, xx, mm in zip(raw, x8, m)])
         res["l1_gain_heldout_mixed"] = l1_gain(mixed, y, m)
     blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}

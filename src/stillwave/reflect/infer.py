@@ -34,6 +34,7 @@ __all__ = [
     "predict_reflection",
     "headroom",
     "revive_dim_channels",
+    "after_stitch",
     "mix_photo",
     "is_achromatic",
 ]
@@ -229,9 +230,11 @@ def revive_dim_channels(tex: np.ndarray, water: np.ndarray, threshold: float) ->
     """A texture whose dim channels carry the luminance's structure (issue 14).
 
     Water absorbs red first: in a deep blue lake the photo's red channel inside the water is
-    nearly black, so the texture's red there is a few levels of noise, which any gain (the fit's
-    water colour, the renderer's light) turns into pink and cyan blotches, while what the water
-    reflects (snow, sky, rock) has structure in every channel. Each channel c keeps its mean over
+    nearly black, so the texture's red there is a few levels of noise (a per-channel gain, as
+    realism_judge's, shows it as pink and cyan blotches), while what the water reflects (snow,
+    sky, rock) has structure in every channel. Off by default (InferSettings.dim_channel): it
+    brings such a texture closer to the paper authors' pale one, but rendered, the water comes
+    out paler than the photo's (docs/REFLECT.md, eleventh session). Each channel c keeps its mean over
     ``water``; its structure (value / mean) becomes (1 - w) x its own + w x the luminance's (the
     mean of the three channels, / its mean), w = max(0, 1 - r / threshold), r = its mean / the
     brightest channel's mean. Channels with r >= threshold are unchanged; threshold 0 = off.
@@ -252,6 +255,15 @@ def revive_dim_channels(tex: np.ndarray, water: np.ndarray, threshold: float) ->
     for c in np.nonzero(w)[0]:
         out[..., c] = (1.0 - w[c]) * tex[..., c] + w[c] * mu[c] * s_lum
     return out.astype(np.float32)
+
+
+def after_stitch(tex: np.ndarray, photo: np.ndarray, weight: np.ndarray, water: np.ndarray, s: InferSettings,
+                 blur: float | None = None) -> np.ndarray:
+    """The stitched network texture's last steps before `headroom`: the photo's share
+    (:func:`mix_photo`, ``blur`` instead of ``s.photo_blur`` when given) and the dim channels
+    (:func:`revive_dim_channels`); each a no-op at its setting 0."""
+    tex = mix_photo(tex, photo, weight, water, s.photo_share, s.photo_blur if blur is None else blur)
+    return revive_dim_channels(tex, water, s.dim_channel)
 
 
 def is_achromatic(photo: np.ndarray, tolerance: int = 2) -> bool:
@@ -308,9 +320,7 @@ def predict_reflection(
     tex, wsum = stitch_patches(x, water, predict, overlap=s.overlap, sigma=s.sigma, batch=s.batch)
     if level > 0:
         tex = tex * (mu / level)
-    if s.photo_share > 0:
-        tex = mix_photo(tex, p_small, m_f, water & (wsum > 0), s.photo_share, s.photo_blur)
-    tex = revive_dim_channels(tex, water & (wsum > 0), s.dim_channel)
+    tex = after_stitch(tex, p_small, m_f, water & (wsum > 0), s)
     if unet:
         tex = headroom(tex, water & (wsum > 0))
     if is_achromatic(p_small):
