@@ -38,10 +38,8 @@ def _check_loop(frames, mask):
     """The loop's water moves, its land does not, and the last frame leads back to the first."""
     from scipy.ndimage import binary_erosion
 
-    # away from the shoreline (the water's edge is blended, and H.264 smears a few pixels), where
-    # the mask is sure (SURE_WATER, 230: at 320x200, a single pyramid level, the network's water
-    # is mostly 210-250 rather than 255; the soup of 2026-12-22 is less extreme than the weights before)
-    water = binary_erosion(mask >= 230, iterations=3)
+    # away from the shoreline (the water's edge is blended, and H.264 smears a few pixels)
+    water = binary_erosion(mask >= 255, iterations=3)
     land = binary_erosion(mask == 0, iterations=3)
     assert water.sum() > 500 and land.sum() > 500
 

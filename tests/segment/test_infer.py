@@ -30,6 +30,28 @@ def test_pyramid_levels():
         assert abs(b[0] - 2 * a[0]) <= 1 and abs(b[1] - 2 * a[1]) <= 1
 
 
+def test_a_photo_smaller_than_a_patch_is_enlarged_not_mirrored():
+    """A 320x200 photo is shown to the network as 512x320 (no reflect-padding of its content into
+    the patch), and the mask comes back at the photo's size; upscale_small=False keeps the old path."""
+    seen = []
+
+    def predict(batch):
+        seen.append(batch.copy())
+        return np.full(batch.shape[:3], 0.9, np.float32)
+
+    rng = np.random.default_rng(0)
+    photo = rng.integers(0, 255, (200, 320, 3), dtype=np.uint8)
+    r = water_probability(photo, predict)
+    assert r.levels == [(512, 320)] and r.mask.shape == (200, 320)
+    # the patch holds the enlarged photo in its top 320 rows and a mirror of it only below them
+    assert len(seen) == 1 and seen[0].shape == (1, 512, 512, 3)
+    np.testing.assert_array_equal(seen[0][0, 320:330], seen[0][0, 318:308:-1])  # padding: mirrored rows
+    seen.clear()
+    r = water_probability(photo, predict, settings=PatchSettings(upscale_small=False))
+    assert r.levels == [(320, 200)] and r.mask.shape == (200, 320)
+    np.testing.assert_array_equal(seen[0][0, :200, :320], photo)
+
+
 def test_patches_cover_with_half_overlap():
     for n in (512, 513, 1000, 2016, 4032):
         xs = patch_origins(n, 512, 256)

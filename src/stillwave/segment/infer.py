@@ -60,6 +60,9 @@ class PatchSettings:
     """output tile side for the guided filter (bounds memory on 8K and larger photos)"""
     drop_unsure: bool = True
     """remove separate water bodies the network is nowhere sure of (drop_unsure_bodies)"""
+    upscale_small: bool = True
+    """a photo whose longest edge is below ``patch`` is enlarged to it for the network (rather than
+    edge-mirrored into the patch)"""
     soft_band: float = 3.0
     """soft mask values (below 128) farther from any water (128 and above) than this many
     guided-filter radii are set to 0 (confine_soft_edge); 0 keeps them all"""
@@ -128,7 +131,16 @@ def water_probability(
     H, W = photo.shape[:2]
     sizes = pyramid_sizes(W, H, base=s.patch, max_edge=s.max_edge)
     stride = max(1, int(round(s.patch * (1 - s.overlap))))
-    finest = _resize(photo, sizes[-1], cv2.INTER_AREA)
+    if s.upscale_small and max(H, W) < s.patch:
+        # A photo smaller than a patch is shown to the network enlarged to the patch's size, not
+        # mirrored into it: reflect-padded (a lake mirrored below its own shore) the network's
+        # water came out unsure, 210-250 instead of 255, on a 320x200 photo; the guided filter
+        # brings the probability back to the photo's size.
+        k = s.patch / max(H, W)
+        sizes = [(max(1, round(W * k)), max(1, round(H * k)))]
+        finest = cv2.resize(photo, sizes[0], interpolation=cv2.INTER_CUBIC)
+    else:
+        finest = _resize(photo, sizes[-1], cv2.INTER_AREA)
     prev: np.ndarray | None = None  # probability at the previous level
     changed: np.ndarray | None = None  # pixels of the previous level that changed by > threshold
     counts = []
