@@ -11,7 +11,8 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = (REPO / ".." / "shared").resolve()
+#: the development share (photos, the authors' demo scenes, models): $STILLWAVE_SHARED, else ../shared
+SHARED = Path(os.environ.get("STILLWAVE_SHARED", REPO / ".." / "shared")).resolve()
 
 
 def machine() -> dict:
@@ -110,9 +111,11 @@ def crop_resize(src: Path, size: tuple[int, int], out: Path) -> None:
     im.resize(size, Image.LANCZOS).save(out, quality=92)
 
 
-def emit(result: dict, name: str) -> None:
-    out = REPO / "bench" / "results"
-    out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(result, indent=2) + "\n")
+def emit(result: dict, name: str, path: Path | None = None) -> None:
+    """``result`` written to ``path`` (default bench/results/NAME.json) and printed as one JSON
+    line, the last one the bench prints."""
+    path = Path(path) if path is not None else REPO / "bench" / "results" / f"{name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result))
     sys.stdout.flush()

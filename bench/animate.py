@@ -1,6 +1,6 @@
 """Benchmark of the whole pipeline (issue: one command from photo to animation).
 
-    python bench/animate.py      # prints one JSON object as its last line
+    python -m bench.animate      # prints one JSON object as its last line
 
 A 4032x3024 photo (a development photo from ../shared upscaled to that size, or the bundled
 example when ../shared is absent) through `stillwave animate` to a 10-second 1920x1080 loop at
@@ -22,8 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import crop_resize, MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread  # noqa: E402
+from bench._common import crop_resize, MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread
 
 
 def make_photo(path: Path) -> str:

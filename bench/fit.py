@@ -1,6 +1,6 @@
 """Benchmark of the parameter search (issue 3): energy variants, optimisers, the paper's cuckoo search.
 
-    python bench/fit.py [--stage all|variants|fit|default|cuckoo|report] [--budget 60] [--quick]
+    python -m bench.fit [--stage all|variants|fit|default|cuckoo|report] [--budget 60] [--quick]
 
 ``--stage default`` runs only the default optimiser (60 s per scene, all scenes, 3 seeds) and prints
 the summary with the cuckoo references: the run that checks the targets.
@@ -43,13 +43,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-
-from _common import REPO, SHARED, machine  # noqa: E402
-
-from stillwave.masks import is_water  # noqa: E402
-from stillwave.params import GEOMETRY_NAMES, SPEC_BY_NAME, Params  # noqa: E402
+from bench._common import REPO, SHARED, machine
+from stillwave.masks import is_water
+from stillwave.params import GEOMETRY_NAMES, SPEC_BY_NAME, Params
 
 RESULTS = REPO / "bench" / "results"
 
@@ -164,8 +160,8 @@ def start_params() -> Params:
 
 
 #: the code the references depend on (paths under src/stillwave)
-REFERENCE_CODE = ("render", "fit/energy.py", "fit/finedetail.py", "fit/variants.py", "fit/dists.py", "fit/histogram.py",
-                  "fit/colors.py", "fit/search.py",
+REFERENCE_CODE = ("render", "fit/energy.py", "fit/detail.py", "fit/finedetail.py", "fit/variants.py", "fit/dists.py",
+                  "fit/histogram.py", "fit/colors.py", "fit/search.py",
                   "fit/optimizers.py", "fit/cuckoo.py", "params.py")
 
 
@@ -204,7 +200,7 @@ def _spread(vals) -> dict:
     return {"median": float(np.median(v)), "min": min(v), "max": max(v), "n": len(v)}
 
 
-#: FitConfig fields set from the command line (--camera-prior): every fit of stage_fit uses them
+#: FitSettings fields set from the command line (--camera-prior): every fit of stage_fit uses them
 FIT_OVERRIDES: dict = {}
 
 
@@ -290,7 +286,8 @@ def _curve(history) -> list:
 
 
 def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None, seeds=(0, 1, 2)) -> dict:
-    from stillwave.fit.search import DEFAULT_OPTIMIZER, FitConfig, estimate_params, make_energy
+    from stillwave.fit.search import DEFAULT_OPTIMIZER, estimate_params, make_energy
+    from stillwave.fit.settings import FitSettings
 
     res = _load("fit") or {"runs": {}}
     res["budget_seconds"] = budget
@@ -298,10 +295,10 @@ def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None,
     res["load_avg_at_start"] = os.getloadavg()
     for name, im, truth in scenes:
         # the energies exactly as the fit builds them from its config (detail weight, fine detail, grid)
-        cfg0 = FitConfig(**FIT_OVERRIDES)
-        cheap = make_energy(im, cfg0.variant, cfg0, backbone)
+        cfg0 = FitSettings(**FIT_OVERRIDES)
+        cheap = make_energy(im, cfg0.energy, cfg0, backbone)
         full = make_energy(im, "full", cfg0, backbone)
-        refine = make_energy(im, cfg0.refine_variant, cfg0, backbone) if cfg0.refine_variant else None
+        refine = make_energy(im, cfg0.refine, cfg0, backbone) if cfg0.refine else None
         key = reference_key(im, backbone)
         entry = res["runs"].setdefault(name, {})
         if entry.get("reference_key") != key:  # code, weights or scene changed: nothing old is comparable
@@ -326,7 +323,7 @@ def stage_fit(scenes, backbone, optimizers, budget: float, only_default_on=None,
                 t0 = time.perf_counter()
                 c0 = time.process_time()
                 load0 = os.getloadavg()[0]
-                r = estimate_params(im, FitConfig(optimizer=opt, budget_seconds=budget, seed=seed, **FIT_OVERRIDES), start=start,
+                r = estimate_params(im, FitSettings(optimizer=opt, budget_seconds=budget, seed=seed, **FIT_OVERRIDES), start=start,
                                     backbone=backbone, energies=(cheap, full, refine), t_start=t0)
                 run = {"seed": seed, "energy": r.energy, "dists": r.dists, "hist": r.hist, "search_energy": r.search_energy,
                        "refine_energy": r.refine_energy, "evals": r.evals, "refine_evals": r.refine_evals,
@@ -363,7 +360,8 @@ def _scene_source(name: str) -> dict:
 # --- stage: the paper's cuckoo search to 19,000 evaluations --------------------------------
 def stage_cuckoo(scenes, backbone, evals: int, max_seconds: float, variant: str, optimizer: str) -> dict:
     from stillwave.fit.energy import Energy
-    from stillwave.fit.search import FitConfig, estimate_params
+    from stillwave.fit.search import estimate_params
+    from stillwave.fit.settings import FitSettings
 
     for name, im, truth in scenes:
         res = {"runs": {}}
@@ -373,8 +371,8 @@ def stage_cuckoo(scenes, backbone, evals: int, max_seconds: float, variant: str,
         full = Energy(im, "full", backbone=backbone)
         cheap([start_params()])  # warm-up (numba)
         t0 = time.perf_counter()
-        r = estimate_params(im, FitConfig(optimizer=optimizer, budget_seconds=max_seconds, max_evals=evals, seed=0,
-                                          colors="search", variant=variant,
+        r = estimate_params(im, FitSettings(optimizer=optimizer, budget_seconds=max_seconds, max_evals=evals, seed=0,
+                                          colors="search", energy=variant,
                                           optimizer_options={"termination": "none"}), start=start_params(),
                             backbone=backbone, energies=(cheap, full), t_start=t0)
         run = {"reference_key": reference_key(im, backbone), "start": "start_params()",
@@ -496,7 +494,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stage", choices=("all", "variants", "fit", "default", "cuckoo", "rescore", "report"), default="all")
     ap.add_argument("--budget", type=float, default=60.0, help="seconds per fit (default 60)")
-    ap.add_argument("--optimizers", default="cmaes,de,cuckoo,random")
+    ap.add_argument("--optimizers", default="cmaes,de,cuckoo")
     ap.add_argument("--compare-on", default=None, help="comma list of scenes where all optimisers run (default: all)")
     ap.add_argument("--scenes", default=None, help="comma list of scene names (default: all)")
     ap.add_argument("--candidates", type=int, default=100, help="candidates per scene for the Spearman check")
@@ -504,12 +502,11 @@ def main() -> int:
     ap.add_argument("--cuckoo-evals", type=int, default=19000)
     ap.add_argument("--cuckoo-max-seconds", type=float, default=3600.0)
     ap.add_argument("--cuckoo-variant", default="cheap")
-    ap.add_argument("--cuckoo-optimizer", default="cuckoo-pipelined", choices=("cuckoo", "cuckoo-pipelined"))
     ap.add_argument("--cuckoo-scenes", default=None, help="default: the real photos")
     ap.add_argument("--seeds", default="0,1,2", help="seeds of each (scene, optimiser) fit (at least 3 for a figure)")
     ap.add_argument("--quick", action="store_true", help="short run to check the plumbing (10 s fits, 2 scenes, 3 seeds)")
     ap.add_argument("--camera-prior", type=float, default=None,
-                    help="weight of the fit's camera prior (default: FitConfig's; 0: off)")
+                    help="weight of the fit's camera prior (default: FitSettings's; 0: off)")
     ap.add_argument("--results-tag", default="", help="write the results under bench/results/TAG/ (a variant's own folder)")
     args = ap.parse_args()
     if args.camera_prior is not None:
@@ -547,7 +544,7 @@ def main() -> int:
     if args.stage in ("all", "cuckoo"):
         want = args.cuckoo_scenes.split(",") if args.cuckoo_scenes else None
         sel = [s for s in scenes if (s[0] in want if want else s[2] is None)]
-        stage_cuckoo(sel, backbone, args.cuckoo_evals, args.cuckoo_max_seconds, args.cuckoo_variant, args.cuckoo_optimizer)
+        stage_cuckoo(sel, backbone, args.cuckoo_evals, args.cuckoo_max_seconds, args.cuckoo_variant, "cuckoo")
     if args.stage in ("all", "rescore"):
         rescore_cuckoo(backbone)
     out = report()

@@ -18,7 +18,7 @@ are the authors' and must never be committed). The last line is JSON with per-sc
 figures, the issue's targets per scene (``targets_met``), the load average and the fits' CPU
 seconds (on a loaded machine compare variants with --max-evals, not with the budget).
 
-    python bench/realism.py [--scenes 1,8_1] [--budget 60] [--max-evals N] [--fit-args "..."]
+    python -m bench.realism [--scenes 1,8_1] [--budget 60] [--max-evals N] [--fit-args "..."]
                             [--max-side 1024] [--no-auto] [--out DIR] [--work DIR] [--tag NAME]
 
 With --photos NAME,... (or all), the water photos of ../shared/photos instead: the automatic
@@ -43,8 +43,8 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-SHARED = Path(os.environ.get("STILLWAVE_SHARED", REPO / ".." / "shared")).resolve()
+from bench._common import REPO, SHARED, emit, machine
+
 DEMO = SHARED / "authors-demo"
 JUDGE = SHARED / "tools" / "realism_judge.py"
 SCENES = ("1", "8_1", "8_3", "9b_1", "10a")
@@ -272,8 +272,7 @@ def _hand_mask(name: str, shape) -> np.ndarray | None:
     spec = json.loads((REPO / "bench" / "segment_masks.json").read_text())["photos"].get(name)
     if spec is None:
         return None
-    sys.path.insert(0, str(REPO / "bench"))
-    from segment import hand_mask
+    from bench.segment import hand_mask
 
     if list(spec["size"]) != [shape[1], shape[0]]:
         raise SystemExit(f"{name} is {shape[1]}x{shape[0]}, its polygons were drawn on {spec['size']}")
@@ -284,7 +283,7 @@ def run_photo(name: str, args, judge) -> dict:
     """One water photo of ../shared/photos through the automatic pipeline, judged in the hand mask."""
     from PIL import Image
 
-    from stillwave.masks import WATER_THRESHOLD
+    from stillwave.masks import is_water
     from stillwave.render import RenderSettings, SceneImages
     from stillwave.scene import Scene
 
@@ -317,7 +316,7 @@ def run_photo(name: str, args, judge) -> dict:
     row: dict = {"photo": name, "size": [w, h], "fit": fit, "auto_params": _geom(p)}
     row["judge_automatic"] = {k: round(v, 4) for k, v in judge.judge(str(pp), str(rp), str(mp)).items()}
     scored = hand != 255
-    a, b = ours >= WATER_THRESHOLD, hand == 1
+    a, b = is_water(ours), hand == 1
     row["mask_iou"] = round(float((a & b & scored).sum() / max(1, ((a | b) & scored).sum())), 4)
     row["auto_grad_ratio"] = row["judge_automatic"]["grad_ratio"]
     row["auto_lowpass_corr"] = row["judge_automatic"]["lowpass_corr"]
@@ -346,11 +345,10 @@ def main_photos(args, judge) -> int:
               flush=True)
     mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in ("auto_grad_ratio", "auto_lowpass_corr", "mask_iou")} if rows else {}
     summary = {"tag": args.tag, "fit_args": args.fit_args, "reflect_args": args.reflect_args, "budget": args.budget, "max_evals": args.max_evals,
-               "max_side": args.max_side, "load_avg": os.getloadavg(), "n": len(rows),
+               "max_side": args.max_side, "machine": machine(), "load_avg": os.getloadavg(), "n": len(rows),
                "grad_within_25pct": sum(r["grad_within_25pct"] for r in rows), "mean": mean,
                "photos": {r["photo"]: r for r in rows}}
-    (Path(args.out) / f"realism-photos{'-' + args.tag if args.tag else ''}.json").write_text(json.dumps(summary, indent=1))
-    print(json.dumps(summary))
+    emit(summary, "realism-photos", Path(args.out) / f"realism-photos{'-' + args.tag if args.tag else ''}.json")
     return 0
 
 
@@ -417,10 +415,9 @@ def main(argv=None) -> int:
     targets = {t: sum(bool(r[t]) for r in rows) for t in ("target_grad", "target_lowpass", "target_horizon", "target_budget",
                                                     "targets_met")}
     summary = {"tag": args.tag, "fit_args": args.fit_args, "reflect_args": args.reflect_args, "budget": args.budget, "max_evals": args.max_evals,
-               "max_side": args.max_side, "load_avg": os.getloadavg(), "targets_met_of": len(rows), **targets,
+               "max_side": args.max_side, "machine": machine(), "load_avg": os.getloadavg(), "targets_met_of": len(rows), **targets,
                "mean": mean, "scenes": {r["scene"]: r for r in rows}}
-    (Path(args.out) / f"realism{'-' + args.tag if args.tag else ''}.json").write_text(json.dumps(summary, indent=1))
-    print(json.dumps(summary))
+    emit(summary, "realism", Path(args.out) / f"realism{'-' + args.tag if args.tag else ''}.json")
     return 0
 
 

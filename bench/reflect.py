@@ -1,7 +1,7 @@
-"""Benchmark of the reflection texture (issue 5): quality on the held-out synthetic set and the
+"""Benchmark of the reflection texture: quality on the held-out synthetic set and the
 time and memory of a whole 4032×3024 photo.
 
-    python bench/reflect.py [--data data/reflect] [--weights W] [--repeat 3] [--8k]
+    python -m bench.reflect [--data data/reflect] [--weights W] [--repeat 3] [--8k]
 
 Quality: mean L1 on water pixels (values in [0, 1]) over the held-out pairs (split by source
 image), each with a fixed random mask (seed 1234), for the network, for the input patch itself
@@ -10,14 +10,14 @@ taken as the texture (identity), and for the input blurred with the Gaussian tha
 at a reduced resolution). When DATA has no held-out shards, a held-out set is rendered first
 (seeded, into a temporary folder).
 
-Authors' scenes (issue 14): on ../shared/authors-demo (skipped, saying why, when absent), with
+Authors' scenes: on ../shared/authors-demo (skipped, saying why, when absent), with
 the authors' mask given, our texture against theirs: l1_gain, l1_gain_photo and clipped per
 scene (``authors_scenes``) and their means (``authors_l1_gain``, ``authors_l1_gain_photo``,
 ``authors_clipped``); see :func:`authors`.
 
 Speed: a child process per size (OMP_WAIT_POLICY=PASSIVE unless set) runs predict_reflection
 with the default settings on a 4032×3024 photo with ~44% water (a warm-up on a small photo
-first), reporting the median and spread of --repeat runs and its peak resident memory (VmHWM). Prints one JSON object as its last line.
+first), reporting the median and spread of --repeat runs (at least 3) and its peak resident memory (VmHWM). Prints one JSON object as its last line.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -34,10 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "src"))
-sys.path.insert(0, str(REPO / "bench"))
-from _common import peak_rss_mb  # noqa: E402
+from bench._common import MIN_RUNS, REPO, SHARED, emit, machine, peak_rss_mb, repeat, spread
 
 BLUR_SIGMAS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
 
@@ -98,7 +94,7 @@ def quality(args) -> dict:
     raw = np.clip(predict_pairs(net, x8, m), 0, None)
     res["l1_gain_heldout"] = l1_gain(raw, y, m)
     res["l1_gain_identity"] = l1_gain(x, y, m)
-    st = _settings(None, args.photo_share, args.photo_blur, args.dim_channel)
+    st = _settings(args.photo_share, args.photo_blur, args.dim_channel)
     if st.photo_share > 0 or st.dim_channel > 0:
         # the same texture with the photo's share mixed in and dim channels revived as
         # predict_reflection does (the pairs' patches taken as 224 px of a 4:3 photo at the
@@ -111,7 +107,7 @@ def quality(args) -> dict:
     blur = {s: water_l1(np.stack([cv2.GaussianBlur(t, (0, 0), s) for t in x]), y, m) for s in BLUR_SIGMAS}
     best = min(blur, key=blur.get)
     res["l1_blur"], res["blur_sigma_px"] = blur[best], best
-    # A stronger reference than the issue asks for: the best blur times the one global gain
+    # A stronger reference: the best blur times the one global gain
     # (fitted on this very set) that scores best, i.e. undoing the water's average darkening.
     xb = np.stack([cv2.GaussianBlur(t, (0, 0), best) for t in x])
     gains = {g: water_l1(np.clip(xb * g, 0, 1), y, m) for g in np.round(np.arange(1.0, 6.01, 0.25), 2)}
@@ -132,22 +128,21 @@ def quality(args) -> dict:
     return {k: (round(v, 5) if isinstance(v, float) else v) for k, v in res.items()}
 
 
-AUTHORS = REPO.parent / "shared" / "authors-demo"
-JUDGE = REPO.parent / "shared" / "tools" / "realism_judge.py"
+AUTHORS = SHARED / "authors-demo"
+JUDGE = SHARED / "tools" / "realism_judge.py"
 
 
-def _settings(balance: float | None = None, photo_share: float | None = None, photo_blur: float | None = None,
-              dim_channel: float | None = None):
-    from stillwave.reflect.settings import InferSettings
+def _settings(photo_share: float | None = None, photo_blur: float | None = None, dim_channel: float | None = None):
+    from stillwave.reflect.settings import ReflectSettings
 
-    kw = {k: v for k, v in (("balance", balance), ("photo_share", photo_share), ("photo_blur", photo_blur),
-                            ("dim_channel", dim_channel)) if v is not None}
-    return InferSettings(**kw)
+    kw = {k: v for k, v in (("photo_share", photo_share), ("photo_blur", photo_blur), ("dim_channel", dim_channel))
+          if v is not None}
+    return ReflectSettings(**kw)
 
 
-def authors(weights: str | None, look: Path | None = None, balance: float | None = None,
-            photo_share: float | None = None, photo_blur: float | None = None, dim_channel: float | None = None) -> dict:
-    """Issue 14: on the paper authors' own scenes (../shared/authors-demo: their photo, mask and
+def authors(weights: str | None, look: Path | None = None, photo_share: float | None = None,
+            photo_blur: float | None = None, dim_channel: float | None = None) -> dict:
+    """On the paper authors' own scenes (../shared/authors-demo: their photo, mask and
     texture), our texture from their photo and mask against their texture with
     ../shared/tools/realism_judge.py's texture mode: l1_gain (best per-channel gain), the same
     for the photo itself (l1_gain_photo, the baseline to beat), and the fraction of water
@@ -168,7 +163,7 @@ def authors(weights: str | None, look: Path | None = None, balance: float | None
     from stillwave.reflect.build import load_net
     from stillwave.reflect.infer import predict_reflection
 
-    settings = _settings(balance, photo_share, photo_blur, dim_channel)
+    settings = _settings(photo_share, photo_blur, dim_channel)
     spec = importlib.util.spec_from_file_location("realism_judge", JUDGE)
     judge = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(judge)
@@ -230,7 +225,7 @@ def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
     a mask: water below a wavy shoreline at ~55% of the height and a boat-like hole."""
     import cv2
 
-    src = REPO.parent / "shared" / "photos" / "lomiri-Bridge_by_Sander_Klootwijk.jpg"
+    src = SHARED / "photos" / "lomiri-Bridge_by_Sander_Klootwijk.jpg"
     if src.is_file():
         from stillwave.io import load_photo
 
@@ -247,7 +242,7 @@ def _test_photo(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
     return img, mask
 
 
-def child(w: int, h: int, repeat: int, weights: str | None) -> None:
+def child(w: int, h: int, runs: int, weights: str | None) -> None:
     import torch
 
     from stillwave.masks import water_fraction
@@ -258,18 +253,21 @@ def child(w: int, h: int, repeat: int, weights: str | None) -> None:
     img, mask = _test_photo(640, 480)
     predict_reflection(img, mask, net)  # warm-up
     img, mask = _test_photo(w, h)
-    times = []
-    for _ in range(repeat):
+
+    def once() -> float:
         t0 = time.perf_counter()
         tex = predict_reflection(img, mask, net)
-        times.append(time.perf_counter() - t0)
-    assert tex.shape == (h, w, 3)
+        dt = time.perf_counter() - t0
+        assert tex.shape == (h, w, 3)
+        return dt
+
+    times = repeat(once, runs)
     rss = peak_rss_mb()
     print(json.dumps({"times": times, "peak_rss_mb": rss, "threads": torch.get_num_threads(), "water_fraction": water_fraction(mask)}))
 
 
-def speed(w: int, h: int, repeat: int, weights: str | None) -> dict:
-    cmd = [sys.executable, __file__, "--child", f"{w}x{h}", "--repeat", str(repeat)] + (["--weights", str(weights)] if weights else [])
+def speed(w: int, h: int, runs: int, weights: str | None) -> dict:
+    cmd = [sys.executable, "-m", "bench.reflect", "--child", f"{w}x{h}", "--repeat", str(runs)] + (["--weights", str(weights)] if weights else [])
     # Passive OpenMP waiting: on cores shared with other jobs, spinning threads burn the time
     # the other thread needs (measured here: 2.5x the CPU time, 2.4x the wall time).
     env = {**os.environ, "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY", "PASSIVE")}
@@ -277,11 +275,12 @@ def speed(w: int, h: int, repeat: int, weights: str | None) -> dict:
     if out.returncode:
         raise SystemExit(f"speed child failed:\n{out.stderr[-3000:]}")
     r = json.loads(out.stdout.strip().splitlines()[-1])
-    t = sorted(r["times"])
+    t = spread(r["times"])
     key = f"{w}x{h}"
     return {
-        f"seconds_{key}": round(float(np.median(t)), 2),
-        f"seconds_{key}_min_max": [round(t[0], 2), round(t[-1], 2)],
+        f"seconds_{key}": round(t["median"], 2),
+        f"seconds_{key}_min_max": [round(t["min"], 2), round(t["max"], 2)],
+        f"seconds_{key}_spread": t,
         f"peak_rss_mb_{key}": round(r["peak_rss_mb"], 1),
         f"water_fraction_{key}": round(r["water_fraction"], 3),
         "torch_threads": r["threads"],
@@ -292,23 +291,19 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", type=Path, default=REPO / "data" / "reflect")
     ap.add_argument("--weights", type=str, default=None)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=MIN_RUNS, help=f"timed runs per size (at least {MIN_RUNS})")
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--8k", dest="eightk", action="store_true", help="also time a 7680×4320 photo")
     ap.add_argument("--skip-quality", action="store_true")
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-authors", action="store_true", help="skip the scenes of ../shared/authors-demo")
-    ap.add_argument(
-        "--balance", type=float, default=None,
-        help="InferSettings.balance for the authors' scenes (default: InferSettings' own; 0 = off)",
-    )
     ap.add_argument("--photo-share", type=float, default=None,
-                    help="InferSettings.photo_share (default: InferSettings' own): the share of the texture "
+                    help="ReflectSettings.photo_share (default: ReflectSettings' own): the share of the texture "
                          "taken from the de-rippled photo; also scored on the held-out pairs")
     ap.add_argument("--photo-blur", type=float, default=None,
-                    help="InferSettings.photo_blur (default: InferSettings' own), px per 1024 of the height")
+                    help="ReflectSettings.photo_blur (default: ReflectSettings' own), px per 1024 of the height")
     ap.add_argument("--dim-channel", type=float, default=None,
-                    help="InferSettings.dim_channel (default: InferSettings' own; 0 = off): dim channels take the "
+                    help="ReflectSettings.dim_channel (default: ReflectSettings' own; 0 = off): dim channels take the "
                          "luminance's structure; also scored on the held-out pairs")
     ap.add_argument(
         "--look", type=Path, default=None,
@@ -329,23 +324,24 @@ def main() -> int:
     res: dict = {
         "bench": "reflect",
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__, "load_avg_1min": round(os.getloadavg()[0], 2)},
+        "machine": {**machine(), "torch": torch.__version__, "load_avg_1min": round(os.getloadavg()[0], 2)},
         "weights_sha256": sha256_file(wpath)[:16],
-        "balance": args.balance,
-        "infer_settings": vars(_settings(args.balance, args.photo_share, args.photo_blur, args.dim_channel)),
+        # the texture's settings (the weights are recorded above; threads apart)
+        "infer_settings": {k: v for k, v in vars(_settings(args.photo_share, args.photo_blur, args.dim_channel)).items()
+                           if k not in ("weights", "check_sha256", "threads")},
         "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip(),
     }
     if not args.skip_quality:
         res.update(quality(args))
         res["network_beats_baselines"] = bool(res["l1_heldout"] < min(res["l1_identity"], res["l1_blur"]))
     if not args.skip_authors:
-        res.update(authors(args.weights, args.look, args.balance, args.photo_share, args.photo_blur, args.dim_channel))
+        res.update(authors(args.weights, args.look, args.photo_share, args.photo_blur, args.dim_channel))
     if not args.skip_speed:
         res.update(speed(4032, 3024, args.repeat, args.weights))
         if args.eightk:
-            res.update(speed(7680, 4320, 1, args.weights))
+            res.update(speed(7680, 4320, MIN_RUNS, args.weights))
     res["load_avg_1min_end"] = round(os.getloadavg()[0], 2)
-    print(json.dumps(res))
+    emit(res, "reflect")
     return 0
 
 

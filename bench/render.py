@@ -1,6 +1,6 @@
 """Benchmark of the offline renderer (issue: the package and the offline renderer).
 
-    python bench/render.py            # prints one JSON object as its last line
+    python -m bench.render            # prints one JSON object as its last line
 
 search_frames_per_s (the headline, issue 18): candidates per second through the search's real
   path, fit.energy.Energy.render_solved (shading components, least-squares colour solve, shaded
@@ -27,8 +27,7 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
-from _common import SHARED, emit, machine, peak_rss_mb, timed  # noqa: E402
+from bench._common import SHARED, emit, machine, peak_rss_mb, timed
 
 
 def _scene(width: int, height: int):
@@ -58,7 +57,7 @@ def _scene_name() -> str:
 
 def bench_search(batch: int = 64) -> dict:
     from stillwave.fit.energy import VARIANTS, Energy, _fit_resolution
-    from stillwave.fit.search import FitConfig
+    from stillwave.fit.settings import FitSettings
     from stillwave.fit.optimizers import make_optimizer
     from stillwave.params import Params
     from stillwave.render import RenderSettings, render_batch
@@ -71,7 +70,7 @@ def bench_search(batch: int = 64) -> dict:
     out = {"bench_scene": {"search": f"{scene}, resized to 768x480, water below {shore:g} of the height"}}
     # the search's real path: Energy.render_solved at each phase's variant and population
     pop = getattr(make_optimizer("de"), "popsize", 20)
-    phases = (("", "cheap", pop), ("_final", FitConfig().refine_variant, FitConfig().refine_pop))
+    phases = (("", "cheap", pop), ("_final", FitSettings().refine, FitSettings().refine_pop))
     for key, name, n in phases:
         v = VARIANTS[name]
         e = Energy(photo_images, name, window=window)
@@ -153,7 +152,7 @@ def child_4k() -> None:
 
 
 def bench_memory() -> dict:
-    out = subprocess.run([sys.executable, __file__, "--child-4k"], capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-m", "bench.render", "--child-4k"], capture_output=True, text=True, check=True)
     return {"peak_rss_mb_4032x3024": float(out.stdout.strip().splitlines()[-1])}
 
 

@@ -1,12 +1,12 @@
-"""Benchmark of the water segmentation (issues 4 and 15). The last line printed is one JSON object.
+"""Benchmark of the water segmentation. The last line printed is one JSON object.
 
-    python bench/segment.py [--n-synthetic 40] [--runs 3] [--skip-timing] [--backend-ratio]
+    python -m bench.segment [--n-synthetic 40] [--runs 3] [--skip-timing] [--backend-ratio]
 
-- iou_synthetic: mean IoU (mask >= 128 vs label) of the full pipeline on held-out synthetic
+- iou_synthetic: mean IoU (masks.is_water vs label) of the full pipeline on held-out synthetic
   composites: rendered by stillwave.render under sky/shore photos that no training
   composite used (the training script's held-out split, same seeds); where the sky photo
   shows water of its own (original model, P >= 0.1) the pixels are ignored, as in training.
-- iou_photos_mean / iou_photos_min (iou_photos: the mean, its name before issue 15): IoU on
+- iou_photos_mean / iou_photos_min (iou_photos: the mean, under its older name): IoU on
   every water photo of ../shared/photos against hand-drawn polygons (bench/segment_masks.json:
   water, not_water, and ignored regions and bands where the truth cannot be drawn; the photos
   stay in ../shared). Four of them (data.EVAL_PHOTOS) were never trained on; the others were
@@ -14,7 +14,7 @@
 - iou_authors_mean / iou_authors_min: IoU against the paper authors' own masks of the five
   scenes in ../shared/authors-demo (evaluation only; skipped, saying why, when it is absent).
 - the same numbers for the original ADE20K model (water + sea), where ../shared has it.
-- --max-edge PX: the framework's finest level (default PatchSettings', 2048).
+- --max-edge PX: the framework's finest level (default SegmentSettings', 2048).
 - seconds_4032x3024 / peak_rss_mb_4032x3024: one 4032x3024 photo through the whole
   pipeline in a fresh process (model loaded, exported to ONNX and warmed up first, timed
   apart as warmup_seconds_4032x3024; the median of --runs runs (at least 3), with the spread;
@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -38,11 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "src"))
-sys.path.insert(0, str(REPO / "bench"))
-from _common import MIN_RUNS, peak_rss_mb, spread  # noqa: E402
-SHARED = REPO / ".." / "shared"
+from bench._common import MIN_RUNS, REPO, SHARED, emit, machine, peak_rss_mb, repeat, spread
+from stillwave.masks import is_water
+
 TFLITE = SHARED / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
 PHOTOS = SHARED / "photos"
 AUTHORS = SHARED / "authors-demo"
@@ -77,7 +74,8 @@ def heldout_composites(n: int, held_names: list[str] | None):
 
     if not TFLITE.is_file():
         return
-    water = teacher_maps(Path(os.environ.get("STILLWAVE_SEGMENT_CACHE", "/tmp/stillwave-segment-bench")), TFLITE, held)
+    water = teacher_maps(Path(os.environ.get("STILLWAVE_SEGMENT_CACHE", "/tmp/stillwave-segment-bench")), TFLITE, held,
+                         arch="deeplab")
     skies = [load_small(p, 768) for p in held]
     for i in range(n):
         rng = np.random.default_rng([1000, i])  # train.py: seed + 1000 for the held-out split
@@ -130,17 +128,18 @@ def authors_masks():
         f, mf = d / "org1.jpg", d / "msk.png"
         if not (f.is_file() and mf.is_file()):
             continue
-        photo = load_photo(f)  # EXIF orientation applied (10a), as the authors' mask is
+        photo = load_photo(f)  # EXIF orientation applied, as the authors' mask is
         m = cv2.imread(str(mf), cv2.IMREAD_GRAYSCALE)
         if m.shape != photo.shape[:2]:
             m = cv2.resize(m, (photo.shape[1], photo.shape[0]), interpolation=cv2.INTER_NEAREST)
-        yield d.name, photo, (m >= 128).astype(np.uint8)
+        yield d.name, photo, is_water(m).astype(np.uint8)
 
 
 def score(net, comps, photos, authors=(), settings=None) -> dict:
-    from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
+    from stillwave.segment.infer import NetPredictor, water_probability
+    from stillwave.segment.settings import SegmentSettings
 
-    st = settings or PatchSettings()
+    st = settings or SegmentSettings()
     pred = NetPredictor(net)
     syn = [iou(water_probability(img, pred, settings=st).mask, lab) for img, lab in comps]
     ph = {name: iou(water_probability(photo, pred, settings=st).mask, m) for name, photo, m in photos}
@@ -188,13 +187,14 @@ def _timing_child(photo_path: str, runs: int, weights: str | None = None) -> Non
     pred = NetPredictor(build_water(weights))
     pred(np.zeros((1, 512, 512, 3), np.uint8))  # warm-up: load, export to ONNX, make the sessions
     warm = (time.perf_counter() - t, time.process_time() - c)
-    secs, cpu, patches = [], [], None
-    for _ in range(runs):
+
+    def once() -> tuple[float, float, int]:
         t, c = time.perf_counter(), time.process_time()
         r = water_probability(photo, pred)
-        secs.append(time.perf_counter() - t)
-        cpu.append(time.process_time() - c)
-        patches = r.patches
+        return time.perf_counter() - t, time.process_time() - c, r.patches
+
+    timed_runs = repeat(once, runs)
+    secs, cpu, patches = [r[0] for r in timed_runs], [r[1] for r in timed_runs], timed_runs[-1][2]
     print(json.dumps({"seconds": secs, "cpu_seconds": cpu, "patches": patches, "loadavg": os.getloadavg()[0],
                       "backend": pred.backend, "threads": pred.threads, "warmup_seconds": warm[0], "warmup_cpu_seconds": warm[1],
                       "peak_rss_mb": peak_rss_mb()}))
@@ -230,9 +230,9 @@ def main() -> int:
     ap.add_argument("--skip-timing", action="store_true")
     ap.add_argument("--skip-baseline", action="store_true")
     ap.add_argument("--max-edge", type=int, default=None,
-                    help="the framework's finest level (default: PatchSettings' default, 2048)")
+                    help="the framework's finest level (default: SegmentSettings' default, 2048)")
     ap.add_argument("--weights", default=None,
-                    help="score this safetensors file (a WaterNet or MosaicWaterNet) instead of the shipped weights")
+                    help="score this safetensors file (a MosaicWaterNet) instead of the shipped weights")
     ap.add_argument("--skip-photos", action="store_true", help="leave out the real photos and the authors' scenes")
     ap.add_argument("--_time", dest="time_photo", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -258,11 +258,10 @@ def main() -> int:
     comps = list(heldout_composites(a.n_synthetic, rec.get("heldout_sky_photos")))
     photos = [] if a.skip_photos else list(hand_masks())
     authors = list(authors_masks()) if AUTHORS.is_dir() and not a.skip_photos else []
-    from stillwave.segment.infer import PatchSettings
+    from stillwave.segment.settings import SegmentSettings
 
-    st = PatchSettings(max_edge=a.max_edge) if a.max_edge else PatchSettings()
-    res: dict = {"machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
-                             "loadavg_start": os.getloadavg()[0]}}
+    st = SegmentSettings(max_edge=a.max_edge) if a.max_edge else SegmentSettings()
+    res: dict = {"machine": {**machine(), "torch": torch.__version__, "loadavg_start": os.getloadavg()[0]}}
     res["weights"] = {"file": a.weights or "shipped", "sha256": rec.get("sha256"), "steps": rec.get("steps"),
                       "git_commit": rec.get("git_commit"), "architecture": rec.get("architecture")}
     res["max_edge"] = st.max_edge
@@ -270,7 +269,7 @@ def main() -> int:
     res["iou_synthetic"] = float(np.mean(ours["synthetic"])) if comps else None
     res["iou_synthetic_min"] = float(np.min(ours["synthetic"])) if comps else None
     res["iou_photos_mean"], res["iou_photos_min"] = _mean_min(ours["photos"])
-    res["iou_photos"] = res["iou_photos_mean"]  # the name before issue 15
+    res["iou_photos"] = res["iou_photos_mean"]  # its older name
     res["iou_photos_each"] = ours["photos"]
     res["photo_masks"] = "hand-drawn polygons, bench/segment_masks.json"
     if authors:
@@ -296,7 +295,7 @@ def main() -> int:
             res["importer_agreement_min"] = agree["min"]
     if not a.skip_timing:
         big = PHOTOS / "lomiri-Bridge_by_Sander_Klootwijk.jpg"
-        out = subprocess.run([sys.executable, __file__, "--_time", str(big) if big.is_file() else "", "--runs", str(a.runs),
+        out = subprocess.run([sys.executable, "-m", "bench.segment", "--_time", str(big) if big.is_file() else "", "--runs", str(a.runs),
                               *(["--weights", a.weights] if a.weights else [])],
                              capture_output=True, text=True)
         if out.returncode != 0:
@@ -316,7 +315,7 @@ def main() -> int:
             res["timing_photo"] = big.name if big.is_file() else "synthetic stand-in"
     res["machine"]["loadavg_end"] = os.getloadavg()[0]
     res["bench_seconds"] = time.time() - t0
-    print(json.dumps(res))
+    emit(res, "segment")
     return 0
 
 

@@ -1,6 +1,6 @@
 """Benchmark of `stillwave timelapse` (issue 16): 4 looks of a 1920x1080 photo, 30-s fits each.
 
-    python bench/timelapse.py [--runs 3] [--budget-seconds 30] [--warmup 1]   # one JSON object as its last line
+    python -m bench.timelapse [--runs 3] [--budget-seconds 30] [--warmup 1]   # one JSON object as its last line
 
 The photo: a development photo from ../shared (the authors' 8_3 when present: their org1.jpg
 resized to 1920x1080, read only, never copied), else the bundled example resized; the looks: the
@@ -30,8 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import crop_resize, MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread  # noqa: E402
+from bench._common import crop_resize, MIN_RUNS, REPO, SHARED, emit, machine, repeat, spread
 
 PRESETS = ("golden-hour", "dusk", "night")
 

@@ -1,44 +1,40 @@
 """Benchmark of the real-time viewer in headless Debian chromium (WebGL2 on SwiftShader, i.e. the CPU).
 
-    nice -n 10 python bench/viewer.py [--grid 512] [--frames 4]
+    nice -n 10 python -m bench.viewer [--grid 512] [--frames 5] [--frames-4k 3]
 
 Renders a synthetic 16:9 scene (sky, shore, trees, a building, water) at 1280x720 and 3840x2160,
 with the reflection from the precomputed collisions (supplemental "Rendering optimizations")
 and from the full per-pixel march, and at two march lengths to show that the precomputed frame's
 cost does not depend on the march length. The last line printed is one JSON object.
 Times are wall-clock per frame with the GPU synchronised after each stage (readPixels of one
-pixel), the median over interleaved rounds (the cores are shared); "ms_per_frame_*" include the
-FFT ocean, "ms_shading_*" only the frame pass; "ms_precompute_*" is the one-off collision
-precompute that a view change costs.
+pixel), the median over interleaved rounds (at least 3; the cores are shared) with its spread
+in "spread_ms_per_frame"; a first frame per case (compiling the shaders) is not timed.
+"ms_per_frame_*" include the FFT ocean, "ms_shading_*" only the frame pass; "ms_precompute_*" is
+the one-off collision precompute that a view change costs.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
 import os
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT))
-
-from stillwave.viewer.build import ViewerSettings, build_viewer_html  # noqa: E402
-from tests.viewer.conftest import BROWSER_ARGS, CHROMIUM  # noqa: E402
-from tests.viewer.scenes import TEST_PARAMS, synthetic_scene  # noqa: E402
+from bench._common import MIN_RUNS, emit, machine, spread
+from stillwave.viewer.build import ViewerSettings, build_viewer_html
+from stillwave.viewer.testing import BROWSER_ARGS, CHROMIUM, TEST_PARAMS, synthetic_scene
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--grid", type=int, default=512, help="FFT grid (default 512, the renderer's default)")
-    ap.add_argument("--frames", type=int, default=5, help="timed frames per 720p case (default 5)")
-    ap.add_argument("--frames-4k", type=int, default=2, help="timed frames at 3840x2160 (default 2)")
+    ap.add_argument("--frames", type=int, default=5, help=f"timed frames per 720p case (default 5, at least {MIN_RUNS})")
+    ap.add_argument("--frames-4k", type=int, default=MIN_RUNS, help=f"timed frames at 3840x2160 (default and at least {MIN_RUNS})")
     ap.add_argument("--steps", type=int, nargs=2, default=(32, 128), help="the two march lengths (default 32 128)")
     args = ap.parse_args()
+    args.frames, args.frames_4k = max(args.frames, MIN_RUNS), max(args.frames_4k, MIN_RUNS)
     from playwright.sync_api import sync_playwright
 
     photo, mask, refl = synthetic_scene(1280, 720)
@@ -47,7 +43,7 @@ def main() -> int:
     page_path = tmp / "viewer.html"
     page_path.write_text(html)
     url = page_path.as_uri()
-    results: dict[str, object] = {"grid": args.grid, "renderer": None, "cpu_count": os.cpu_count()}
+    results: dict[str, object] = {"grid": args.grid, "renderer": None, "cpu_count": os.cpu_count(), "machine": machine()}
     t_start = time.time()
     cases = [  # (name, w, h, mode, steps, geometry)
         ("720p_precomputed", 1280, 720, "precomputed", args.steps[0], "pixel"),
@@ -82,9 +78,10 @@ def main() -> int:
                 page = pages[name][0]
                 samples[name].append(page.evaluate(f"SW.timeFrames(1, '{mode}', false)"))
         browser.close()
-    med = {}
+    med, spreads = {}, {}
     for name, *_ in cases:
-        r = {k: statistics.median(s[k] for s in samples[name]) for k in ("ms_per_frame", "ms_ocean", "ms_shading")}
+        r = {k: spread([s[k] for s in samples[name]])["median"] for k in ("ms_per_frame", "ms_ocean", "ms_shading")}
+        spreads[name] = spread([s["ms_per_frame"] for s in samples[name]])
         r["ms_precompute"] = pages[name][2]
         med[name] = r
         print(f"{name:40s} {r['ms_per_frame']:8.1f} ms/frame (ocean {r['ms_ocean']:.1f}, shading {r['ms_shading']:.1f}, "
@@ -111,10 +108,11 @@ def main() -> int:
         f"speedup_shading_only_steps{args.steps[1]}": round(full_long["ms_shading"] / pre_long["ms_shading"], 2),
         f"speedup_steps{args.steps[1]}": round(full_long["ms_per_frame"] / pre_long["ms_per_frame"], 2),
         "ms_shading_720p_precomputed_projected_grid": round(grid_case["ms_shading"], 2),
+        "spread_ms_per_frame": spreads,
         "march_steps": list(args.steps),
         "seconds": round(time.time() - t_start, 1),
     })
-    print(json.dumps(results))
+    emit(results, "viewer")
     return 0
 
 

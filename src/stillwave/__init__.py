@@ -17,10 +17,10 @@ __version__ = "0.1.0"
 from ._lazy import lazy_exports  # noqa: E402 (after __version__: the modules read it)
 
 _EXPORTS = {
-    "animate": ".pipeline",
-    "AnimateSettings": ".pipeline",
-    "AnimateOutput": ".pipeline",
-    "example_photo": ".pipeline",
+    "animate": ".animation",
+    "AnimateSettings": ".animation",
+    "AnimateOutput": ".animation",
+    "example_photo": ".animation",
     "Scene": ".scene",
     "create_scene": ".scene",
     "StillwaveError": ".errors",
@@ -34,7 +34,7 @@ _EXPORTS = {
     "VideoSettings": ".render",
     "StillSettings": ".render",
     "ViewerSettings": ".viewer",
-    "TimelapseSettings": ".timelapse.pipeline",  # the call: stillwave.timelapse.timelapse (a subpackage)
+    "TimelapseSettings": ".timelapse.looks",  # the call: stillwave.timelapse.timelapse (a subpackage)
 }
 __all__ = list(_EXPORTS)
 

@@ -1,4 +1,5 @@
-"""The run guard of the multi-stage commands (`stillwave.animate`, `stillwave.timelapse`).
+"""What the multi-stage runs (`stillwave.animate`, `stillwave.timelapse`) share: the checks of
+their output folder, the scene they start from, and the run guard.
 
     with run_guard(out, interrupted="interrupted; finished stages are kept in ...") as guard:
         ...  # the stages, which create ``out`` and write into it
@@ -21,11 +22,38 @@ from __future__ import annotations
 import shutil
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
-from .errors import Interrupted, StillwaveError
+from .errors import InputError, Interrupted, StillwaveError
+from .scene import Scene, create_scene
 
-__all__ = ["RunGuard", "run_guard"]
+__all__ = ["RunGuard", "run_guard", "check_out", "scene_for_photo"]
+
+
+def check_out(out: Path, *, force: bool, resume: bool, mask: str | Path | None = None) -> None:
+    """InputError unless ``out`` can take the run: a new or empty folder, or one to resume or
+    start over in (``resume`` / ``force``, not both); and the user's ``mask`` file exists."""
+    if force and resume:
+        raise InputError("--force and --resume are exclusive")
+    if mask and not Path(mask).is_file():
+        raise InputError(f"mask not found: {mask}")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"output {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (force or resume):
+        raise InputError(f"{out} is not empty; pass --resume to continue the run there or --force to start over")
+
+
+def scene_for_photo(photo: Path, out: Path, *, resume: bool, say: Callable[[str], None]) -> Scene:
+    """The run's scene: with ``resume`` the one in ``out`` (refused when it holds another photo),
+    else a new one (an old scene's outputs go with it)."""
+    if resume and Scene.is_scene(out):
+        scene = Scene.open(out)
+        if not scene.holds_photo(photo):
+            raise InputError(f"--resume: {out} holds the scene of another photo ({scene.meta['photo'].get('source')}); "
+                             "give that photo, or --force to start over with this one")
+        say("  kept the existing scene")
+        return scene
+    return create_scene(photo, out, force=True)
 
 
 class RunGuard:

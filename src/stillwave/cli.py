@@ -17,11 +17,11 @@ from .errors import StillwaveError
 #: Modules that contribute subcommands, in the order `--help` lists them.
 STAGE_MODULES = (
     "stillwave.commands.scene",
-    "stillwave.segment.cli",
-    "stillwave.reflect.cli",
-    "stillwave.fit.cli",
+    "stillwave.commands.segment",
+    "stillwave.commands.reflect",
+    "stillwave.commands.fit",
     "stillwave.commands.render",
-    "stillwave.viewer.cli",
+    "stillwave.commands.viewer",
     "stillwave.commands.animate",
     "stillwave.commands.timelapse",
 )

@@ -31,6 +31,7 @@ __all__ = [
     "atomic_write_bytes",
     "atomic_write_text",
     "atomic_path",
+    "newer",
 ]
 
 #: The largest photo accepted, in pixels (16000 x 9000 fits; 8K and most stitched panoramas do).
@@ -73,6 +74,16 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
+
+
+def newer(out: str | os.PathLike, *inputs: str | os.PathLike) -> bool:
+    """Whether ``out`` exists and was written after every one of ``inputs`` that exists (a
+    stage's output is current, as make decides)."""
+    out = Path(out)
+    if not out.is_file():
+        return False
+    t = out.stat().st_mtime_ns
+    return all(t >= Path(f).stat().st_mtime_ns for f in inputs if Path(f).is_file())
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:

@@ -27,6 +27,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import __version__
+from .balls import Ball
 from .errors import InputError
 from .io import atomic_write_bytes, atomic_write_text, image_header, load_mask, load_photo, load_rgb, save_png
 from .masks import water_fraction
@@ -195,18 +196,16 @@ class Scene:
             self.record("params", source=source)
         self.save()
 
-    # --- objects on the water (render.balls) ------------------------------------------------
+    # --- objects on the water (balls) -------------------------------------------------------
     def balls(self) -> list:
-        """The beach balls `render`, `view` and the viewer draw (render.balls.Ball), [] for none."""
-        from .render.balls import Ball
-
+        """The beach balls `render`, `view` and the viewer draw (balls.Ball), [] for none."""
         obj = self.meta.get("balls") or []
         if not isinstance(obj, list):
             raise InputError(f"{self.root / SCENE_FILE}: 'balls' must be a list")
         return [Ball.from_json(b) for b in obj]
 
     def set_balls(self, balls: Sequence) -> None:
-        """Store the beach balls (render.balls.Ball; an empty list removes them)."""
+        """Store the beach balls (balls.Ball; an empty list removes them)."""
         if balls:
             self.meta["balls"] = [b.to_json() for b in balls]
         else:

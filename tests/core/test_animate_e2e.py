@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from stillwave.pipeline import example_photo
+from stillwave.animation import example_photo
 from stillwave.scene import Scene
 
 

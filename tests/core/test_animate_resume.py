@@ -19,8 +19,9 @@ import stillwave.render
 import stillwave.segment
 import stillwave.viewer
 from stillwave.errors import InputError, ParamError
+from stillwave.io import newer
 from stillwave.params import Params
-from stillwave.pipeline import AnimateSettings, animate
+from stillwave.animation import AnimateSettings, animate
 from stillwave.scene import FIT_BEST_FILE, MASK_FILE, REFLECTION_FILE, VIDEO_FILE
 
 
@@ -60,7 +61,7 @@ def fakes(monkeypatch):
     monkeypatch.setattr(stillwave.render, "render_video", render_video)
     monkeypatch.setattr(stillwave.viewer, "build_viewer", build_viewer)
     # a fake video is "complete" when it exists (the real check reads frames)
-    monkeypatch.setattr("stillwave.pipeline._video_ok", lambda path, n, size: Path(path).is_file())
+    monkeypatch.setattr(stillwave.render, "video_is_current", lambda path, n, size, *inputs: newer(path, *inputs))
     return calls
 
 

@@ -6,11 +6,12 @@ import time
 
 def test_setup_that_used_the_budget_leaves_no_search(synth, backbone):
     from stillwave.fit.energy import Energy
-    from stillwave.fit.search import FitConfig, estimate_params
+    from stillwave.fit.search import estimate_params
+    from stillwave.fit.settings import FitSettings
 
     cheap = Energy(synth[0], "tiny", backbone=backbone)
     full = Energy(synth[0], "full", backbone=backbone)
-    cfg = FitConfig(budget_seconds=5.0, seed=0, refine_variant=None)
+    cfg = FitSettings(budget_seconds=5.0, seed=0, refine=None)
     # as if loading and set-up had taken 10 s of the 5-s budget: the search must not start
     r = estimate_params(synth[0], cfg, backbone=backbone, energies=(cheap, full), t_start=time.perf_counter() - 10.0)
     assert r.evals == 0

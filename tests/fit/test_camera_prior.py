@@ -8,7 +8,9 @@ import pytest
 
 from stillwave.fit.priors import (CAMERA_PRIOR_WEIGHT, FOV_BAND_LANDSCAPE, FOV_BAND_PORTRAIT, CameraPrior, exif_vfov,
                                   vfov_from_35mm)
-from stillwave.fit.search import FitConfig, GeometryProblem, camera_prior, final_view_energies
+from stillwave.errors import InputError
+from stillwave.fit.search import GeometryProblem, camera_prior, final_view_energies
+from stillwave.fit.settings import FitSettings
 from stillwave.params import Params
 
 
@@ -97,18 +99,18 @@ def test_camera_prior_in_the_problem(synth):
         def coverage(self, p):
             return 1.0
 
-    cam = camera_prior(images, FitConfig(camera_prior=CAMERA_PRIOR_WEIGHT))
+    cam = camera_prior(images, FitSettings(camera_prior=CAMERA_PRIOR_WEIGHT))
     assert cam is not None and cam.weight == CAMERA_PRIOR_WEIGHT
-    assert camera_prior(images, FitConfig()) is None  # off by default
-    assert camera_prior(images, FitConfig(camera_prior=0.0)) is None
+    assert camera_prior(images, FitSettings()) is None  # off by default
+    assert camera_prior(images, FitSettings(camera_prior=0.0)) is None
     g = GeometryProblem(_Cov(), Params(), camera=cam)
     wide = Params(fov=85.0, height=40.0, angle=88.0)
     assert g.prior(wide) == pytest.approx(cam.penalty(wide)) and g.prior(wide) > 0.2
     assert GeometryProblem(_Cov(), Params()).prior(wide) == 0.0
-    with pytest.raises(ValueError):
-        FitConfig(camera_prior=-1.0)
-    with pytest.raises(ValueError):
-        FitConfig(final_views=0)
+    with pytest.raises(InputError):
+        FitSettings(camera_prior=-1.0)
+    with pytest.raises(InputError):
+        FitSettings(final_views=0)
 
 
 def test_final_views(synth, backbone, truth):
@@ -116,10 +118,10 @@ def test_final_views(synth, backbone, truth):
 
     images = synth[0]
     final = Energy(images, "tiny", backbone=backbone)
-    assert final_view_energies(images, FitConfig(), final, backbone) == [final]
-    vs = final_view_energies(images, FitConfig(final_variant="tiny", final_views=3), final, backbone)
+    assert final_view_energies(images, FitSettings(), final, backbone) == [final]
+    vs = final_view_energies(images, FitSettings(final_energy="tiny", final_views=3), final, backbone)
     assert len(vs) == 3 and vs[0] is final and [v.time for v in vs] == pytest.approx([0.0, 8 / 3, 16 / 3])
-    g = final_view_energies(images, FitConfig(final_variant="tiny", final_views=2, final_grid=256), final, backbone)
+    g = final_view_energies(images, FitSettings(final_energy="tiny", final_views=2, final_grid=256), final, backbone)
     assert len(g) == 2 and all(v.variant.grid == 256 for v in g) and g[0] is not final
     # the views are other seas: a parameter set scores differently in each; the decision takes the mean
     from stillwave.fit.search import _view_energy
@@ -172,10 +174,10 @@ def test_refinement_does_not_start_a_batch_past_the_budget(synth, backbone, monk
     images = synth[0]
     # first a short fit of the same shape, unbudgeted: a fresh checkout compiles its numba kernels
     # here (25 s in CI's clean clone), which no budget bounds and this test is not about
-    search.estimate_params(images, FitConfig(max_evals=24, variant="tiny", refine_variant="cheap",
-                                             final_variant="cheap", screen=8), backbone=backbone)
+    search.estimate_params(images, FitSettings(max_evals=24, energy="tiny", refine="cheap",
+                                             final_energy="cheap", screen=8), backbone=backbone)
     monkeypatch.setattr(search, "_refine", spy)
-    cfg = FitConfig(budget_seconds=12.0, variant="tiny", refine_variant="cheap", final_variant="cheap", screen=8)
+    cfg = FitSettings(budget_seconds=12.0, energy="tiny", refine="cheap", final_energy="cheap", screen=8)
     r = search.estimate_params(images, cfg, backbone=backbone)
     assert seen["per_eval"] is not None and seen["per_eval"] > 0
     assert r.seconds <= 12.0 + 2.0

@@ -57,12 +57,11 @@ def test_lay_compares_with_the_egg_already_in_the_nest():
     np.testing.assert_array_equal(fit, [1.0, 0.5, 2.5])
 
 
-@pytest.mark.parametrize("pipelined", [False, True])
-def test_seeded_deterministic_and_counts(pipelined):
+def test_seeded_deterministic_and_counts():
     runs = []
     for _ in range(2):
         ev = Evaluator(FunctionProblem(sphere, 5), max_evals=25 + 55 * 20)
-        CuckooSearch(pipelined=pipelined).run(ev, np.random.default_rng(3))
+        CuckooSearch().run(ev, np.random.default_rng(3))
         runs.append([(h.evals, h.best) for h in ev.history])
     assert runs[0] == runs[1]
     evals = [e for e, _ in runs[0]]
@@ -71,44 +70,13 @@ def test_seeded_deterministic_and_counts(pipelined):
     assert best[-1] < best[0] and all(np.diff(best) <= 0)
 
 
-def test_pipelined_is_lazy_but_converges():
-    res = {}
-    for p in (False, True):
-        ev = Evaluator(FunctionProblem(sphere, 5), max_evals=4000)
-        CuckooSearch(pipelined=p).run(ev, np.random.default_rng(0))
-        res[p] = ev.best_f
-    assert res[False] < 1e-2 and res[True] < 1e-2
-    assert res[False] != res[True]  # not the same algorithm: nest updates lag one iteration
+def test_converges_on_sphere():
+    ev = Evaluator(FunctionProblem(sphere, 5), max_evals=4000)
+    CuckooSearch().run(ev, np.random.default_rng(0))
+    assert ev.best_f < 1e-2
 
 
 def test_terminates_by_itself():
     ev = Evaluator(FunctionProblem(sphere, 3), max_evals=200000)
     CuckooSearch(smoothing=20, eps=1e-4).run(ev, np.random.default_rng(0))
     assert ev.terminated and ev.evals < 200000
-
-
-def test_pipelined_overlaps_render_and_score():
-    import threading
-    import time
-
-    busy = {"render": 0, "overlap": 0}
-    lock = threading.Lock()
-
-    class Slow(FunctionProblem):
-        def render(self, x):
-            with lock:
-                busy["render"] += 1
-            time.sleep(0.02)
-            with lock:
-                busy["render"] -= 1
-            return np.asarray(x)
-
-        def score(self, r):
-            time.sleep(0.01)
-            with lock:
-                busy["overlap"] += busy["render"] > 0
-            return super().score(r)
-
-    ev = Evaluator(Slow(sphere, 3), max_evals=25 + 55 * 6)
-    CuckooSearch(pipelined=True).run(ev, np.random.default_rng(0))
-    assert busy["overlap"] >= 3

@@ -108,9 +108,10 @@ def test_full_energy_is_float32_and_refine_energy_close_to_it(synth, backbone):
 
 
 def test_refinement_phase(synth, backbone):
-    from stillwave.fit.search import FitConfig, estimate_params
+    from stillwave.fit.search import estimate_params
+    from stillwave.fit.settings import FitSettings
 
-    cfg = FitConfig(budget_seconds=None, max_evals=40, refine_evals=12, refine_pop=6, screen=8, seed=3)
+    cfg = FitSettings(budget_seconds=None, max_evals=40, refine_evals=12, refine_pop=6, screen=8, seed=3)
     r = estimate_params(synth[0], cfg, backbone=backbone)
     # seeded: the same evaluation budget gives the same result (bf16 energies included)
     again = estimate_params(synth[0], cfg, backbone=backbone)
@@ -121,7 +122,7 @@ def test_refinement_phase(synth, backbone):
     # the final full energy is at most the best refined candidate's, up to bf16 rounding
     assert r.energy <= r.refine_energy + 3e-3
     # the paper's cuckoo search has no refinement
-    rc = estimate_params(synth[0], FitConfig(optimizer="cuckoo", budget_seconds=None, max_evals=55, seed=3, final_variant=None),
+    rc = estimate_params(synth[0], FitSettings(optimizer="cuckoo", budget_seconds=None, max_evals=55, seed=3, final_energy=None),
                          backbone=backbone)
     assert rc.refine_evals == 0 and rc.refine_energy is None
 

@@ -5,7 +5,8 @@ import pytest
 
 from stillwave.fit.energy import FINE_SHARE, Energy, detail_term
 from stillwave.fit.finedetail import FINE_GRID, FineDetail, pick_windows
-from stillwave.fit.search import FitConfig, make_energy
+from stillwave.fit.search import make_energy
+from stillwave.fit.settings import FitSettings
 from stillwave.masks import WATER_THRESHOLD
 from stillwave.params import Params
 
@@ -66,8 +67,8 @@ def test_fine_detail_is_small_for_the_photos_own_sea_and_large_for_a_mirror(calm
 
 
 def test_the_fits_energies_measure_fine_detail_and_refuse_to_score_without_it(calm_photo, backbone):
-    assert FitConfig().fine_share == FINE_SHARE == 1.0
-    e = make_energy(calm_photo, "cheap", FitConfig(), backbone)
+    assert FitSettings().fine_share == FINE_SHARE == 1.0
+    e = make_energy(calm_photo, "cheap", FitSettings(), backbone)
     assert e.fine is not None
     frames, solved = e.render_solved([CALM, CALM.replace(windspeed=20.0)])
     with pytest.raises(ValueError, match="fine-detail"):
@@ -76,7 +77,7 @@ def test_the_fits_energies_measure_fine_detail_and_refuse_to_score_without_it(ca
     np.testing.assert_allclose(t.energy, t.dists + t.hist + e.detail_weight * t.detail)
     # the same through __call__ (colours solved inside), and off when asked or without the detail term
     np.testing.assert_allclose(e([CALM, CALM.replace(windspeed=20.0)], solve=True).energy, t.energy, rtol=1e-6)
-    assert make_energy(calm_photo, "cheap", FitConfig(fine_share=0.0), backbone).fine is None
+    assert make_energy(calm_photo, "cheap", FitSettings(fine_share=0.0), backbone).fine is None
     assert Energy(calm_photo, "cheap", backbone=backbone).fine is None  # the library's default: the crop alone
     assert Energy(calm_photo, "cheap", backbone=backbone, detail=0.0, fine_share=1.0).fine is None
     with pytest.raises(ValueError, match="fine_share"):

@@ -33,16 +33,15 @@ def test_budget_seeded_and_better_than_start(name):
         assert np.all(0 <= ev.best_x) and np.all(ev.best_x <= 1)
         # better than start: well under its first iteration's best (measured: 15-56 vs 90-92)
         assert ev.best_f < 0.7 * ev.history[0].best, (name, ev.best_f, ev.history[0].best)
-        if name != "random":
-            # and better than 600 uniform draws (53.1): a search, not a sampler (measured 15-44)
-            rng = np.random.default_rng(1)
-            assert ev.best_f < min(rastrigin(x) for x in rng.random((600, 7))), (name, ev.best_f)
+        # and better than 600 uniform draws (53.1): a search, not a sampler (measured 15-44)
+        rng = np.random.default_rng(1)
+        assert ev.best_f < min(rastrigin(x) for x in rng.random((600, 7))), (name, ev.best_f)
     assert out[0] == out[1]
 
 
 def test_starts_are_used():
     start = np.full((1, 4), 0.37)
-    for name in ["cmaes", "de", "cuckoo", "random"]:
+    for name in ["cmaes", "de", "cuckoo"]:
         ev = Evaluator(FunctionProblem(sphere, 4), max_evals=60)
         make_optimizer(name, starts=start).run(ev, np.random.default_rng(0))
         assert ev.best_f < 0.05, name

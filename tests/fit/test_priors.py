@@ -5,7 +5,9 @@ import pytest
 
 from stillwave.fit.energy import VARIANTS, detail_term, energy_variant, gradient_means
 from stillwave.fit.priors import HORIZON_OFFSET, SEARCH_RANGES, clip_to_ranges, horizon_penalty, open_water_top
-from stillwave.fit.search import FitConfig, GeometryProblem, problem_box
+from stillwave.errors import InputError
+from stillwave.fit.search import GeometryProblem, problem_box
+from stillwave.fit.settings import FitSettings
 from stillwave.params import Params
 
 
@@ -31,9 +33,9 @@ def test_full_ranges_are_the_old_mapping():
     u[_GEOM_IDX] = x[:7]
     np.testing.assert_allclose(g.to_params(x).to_unit(), Params.from_unit(u).to_unit())
     assert problem_box(g) == {}
-    assert FitConfig().box == {} and FitConfig(ranges="authors").box == SEARCH_RANGES["authors"]
-    with pytest.raises(ValueError):
-        FitConfig(ranges="nope")
+    assert FitSettings().box == {} and FitSettings(ranges="authors").box == SEARCH_RANGES["authors"]
+    with pytest.raises(InputError):
+        FitSettings(ranges="nope")
 
 
 def test_clip_to_ranges():

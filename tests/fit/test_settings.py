@@ -58,7 +58,7 @@ def test_fit_command_says_one_line(scene_dir, capsys, argv):
 
 
 def test_animate_refuses_max_evals_0_like_fit_and_timelapse(tmp_path):
-    from stillwave.pipeline import AnimateSettings, animate
+    from stillwave.animation import AnimateSettings, animate
 
     photo = tmp_path / "p.png"
     from stillwave.io import save_png

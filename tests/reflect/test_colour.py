@@ -1,4 +1,4 @@
-"""Issue 14: the texture cannot saturate, and it keeps the photo's colours.
+"""The texture cannot saturate, and it keeps the photo's colours.
 
 The colour-normalised network (NetConfig.norm_ref > 0) sees the photo divided per channel by
 its water's mean colour and gives the texture back in the photo's colours; headroom() stores
@@ -130,7 +130,6 @@ def test_components_shaded_again_match_the_renderer():
 
 
 COLOUR_WEIGHTS = DEFAULT_WEIGHTS.with_name("reflect_unet_colour.safetensors")
-PLAIN_WEIGHTS = DEFAULT_WEIGHTS.with_name("reflect_unet.safetensors")
 
 
 @pytest.mark.slow
@@ -191,36 +190,6 @@ def test_training_the_normalised_network_on_component_shards(tmp_path):
 
     meta = json.loads((tmp_path / "w.json").read_text())
     assert meta["heldout_l1_first_pairs"]["l1_gain"] is not None and meta["config"]["norm_ref"] == NORM_REF
-
-
-@pytest.mark.parametrize("balance", [0.0, NORM_REF])
-def test_balancing_makes_the_plain_network_follow_the_waters_colour(balance):
-    """InferSettings.balance: the plain network sees its water at one grey mean, so a photo whose
-    water is tinted per channel gives the same texture tinted by the same gains (up to 8-bit
-    rounding); without balancing a network with a colour cast of its own does not."""
-    from stillwave.reflect.infer import InferSettings
-
-    torch.manual_seed(3)
-    net = ReflectionUNet(NetConfig(4, 4, 4, 4)).eval()
-    with torch.no_grad():  # a random network with an output well inside (0, 1)
-        net.dec1[-1].bias.copy_(torch.tensor([0.5, 0.4, 0.3]))
-    photo, mask = _photo((0.5, 0.5, 0.5))
-    k = np.array([1.3, 0.9, 0.5], np.float32)
-    tinted = np.clip(np.round(photo * k), 0, 255).astype(np.uint8)
-    s = InferSettings(balance=balance)
-    a = predict_reflection(photo, mask, net, s).astype(np.float32)
-    b = predict_reflection(tinted, mask, net, s).astype(np.float32)
-    water = mask >= 128
-    ratio = b[water].mean(0) / np.maximum(a[water].mean(0), 1e-6)
-    rel = ratio / ratio.mean()
-    want = k / k.mean()
-    if balance > 0:
-        np.testing.assert_allclose(rel, want, atol=0.03)
-        # and the structure too, not only the means
-        err = np.abs(b[water] / ratio - a[water]).mean()
-        assert err < 3.0, err
-    else:
-        assert np.abs(rel - want).max() > 0.05, (rel, want)
 
 
 @pytest.mark.skipif(not DEFAULT_WEIGHTS.is_file(), reason="no trained weights shipped")

@@ -1,4 +1,4 @@
-"""Dim channels revived (InferSettings.dim_channel, issue 14): a channel whose mean over the water
+"""Dim channels revived (ReflectSettings.dim_channel): a channel whose mean over the water
 is far below the brightest one's (the red of a deep blue lake) takes its structure from the
 luminance instead of its own near-black noise; its mean, and every bright channel, stay."""
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from stillwave.errors import InputError
-from stillwave.reflect.infer import InferSettings, predict_reflection, revive_dim_channels
-from stillwave.reflect.stage import ReflectSettings
+from stillwave.reflect.infer import predict_reflection, revive_dim_channels
+from stillwave.reflect.settings import ReflectSettings
 
 
 def _blue_lake(h=96, w=128, seed=0):
@@ -66,8 +66,8 @@ def test_predict_reflection_revives_the_dim_channel():
     photo = np.clip(np.round(tex * 255), 0, 255).astype(np.uint8)
     mask = (water * 255).astype(np.uint8)
     same = lambda t: t.copy()  # noqa: E731 (a stand-in network: its input back)
-    off = predict_reflection(photo, mask, same, InferSettings(work_size=0, photo_share=0.0, dim_channel=0.0))
-    on = predict_reflection(photo, mask, same, InferSettings(work_size=0, photo_share=0.0, dim_channel=0.4))
+    off = predict_reflection(photo, mask, same, ReflectSettings(work_size=0, photo_share=0.0, dim_channel=0.0))
+    on = predict_reflection(photo, mask, same, ReflectSettings(work_size=0, photo_share=0.0, dim_channel=0.4))
     assert _corr(off[..., 0][water].astype(float), structure[water]) < 0.2
     assert _corr(on[..., 0][water].astype(float), structure[water]) > 0.9
     assert abs(float(on[..., 0][water].mean()) - float(off[..., 0][water].mean())) < 1.0
@@ -83,7 +83,6 @@ def test_bad_thresholds_are_refused(value):
 
 
 def test_off_by_default():
-    """Off by default (docs/REFLECT.md, eleventh session: the automatic still of the authors'
-    glacier lake came out paler with it); the stage passes a chosen value on."""
-    assert InferSettings().dim_channel == 0.0 and ReflectSettings().dim_channel == 0.0
-    assert ReflectSettings(dim_channel=0.4).infer_settings().dim_channel == 0.4
+    """Off by default (docs/REFLECT.md: the automatic still of the authors' glacier lake came out
+    paler with it)."""
+    assert ReflectSettings().dim_channel == 0.0

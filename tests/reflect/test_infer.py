@@ -8,7 +8,7 @@ import pytest
 from stillwave.errors import NoWaterError
 from stillwave.reflect.infer import (
     PATCH,
-    InferSettings,
+    ReflectSettings,
     gaussian_window,
     inpaint_non_water,
     patch_origins,
@@ -127,7 +127,7 @@ def test_predict_reflection_end_to_end_with_a_stand_in_network():
     colour = np.array([0.25, 0.5, 0.75], np.float32)
     # the network alone (photo_share 0): the stitching and inpainting are what is tested here
     tex = predict_reflection(photo, mask, lambda t: np.broadcast_to(colour, t.shape).copy(),
-                             InferSettings(work_size=512, photo_share=0.0))
+                             ReflectSettings(work_size=512, photo_share=0.0))
     assert tex.shape == (h, w, 3) and tex.dtype == np.uint8
     # a constant prediction stays constant everywhere, inpainted sky and boat included
     assert np.abs(tex.astype(int) - np.round(colour * 255).astype(int)).max() <= 1

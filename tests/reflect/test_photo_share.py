@@ -1,4 +1,4 @@
-"""The photo's share of the texture (InferSettings.photo_share, issue 14): the network's texture
+"""The photo's share of the texture (ReflectSettings.photo_share): the network's texture
 mixed with the photo de-rippled inside the water and brought to the texture's mean colour."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from stillwave.errors import InputError
-from stillwave.reflect.infer import InferSettings, mix_photo, predict_reflection
-from stillwave.reflect.stage import ReflectSettings
+from stillwave.reflect.infer import mix_photo, predict_reflection
+from stillwave.reflect.settings import ReflectSettings
 
 
 def _scene(h=120, w=160, seed=0):
@@ -53,8 +53,8 @@ def test_predict_reflection_mixes_the_photo_in():
     photo, weight, water = _scene(240, 320, seed=2)
     mask = (weight * 255).astype(np.uint8)
     const = lambda t: np.full(t.shape, 0.5, np.float32)  # noqa: E731 (a stand-in network: one flat grey)
-    flat = predict_reflection(photo, mask, const, InferSettings(work_size=0, photo_share=0.0))
-    mixed = predict_reflection(photo, mask, const, InferSettings(work_size=0, photo_share=0.5, photo_blur=0.0))
+    flat = predict_reflection(photo, mask, const, ReflectSettings(work_size=0, photo_share=0.0))
+    mixed = predict_reflection(photo, mask, const, ReflectSettings(work_size=0, photo_share=0.5, photo_blur=0.0))
     w = water
     assert flat[w].std() < 1.0  # the network alone: flat
     assert mixed[w].std() > 2.0  # half of the photo's own variation comes in
@@ -72,6 +72,6 @@ def test_bad_settings_are_refused(kw):
 
 
 def test_the_default_takes_half_of_the_photo():
-    """The shipped default (docs/REFLECT.md, tenth session): half the network, half the photo."""
-    assert InferSettings().photo_share == 0.5 and ReflectSettings().photo_share == 0.5
-    assert InferSettings().photo_blur == 2.0
+    """The shipped default (docs/REFLECT.md): half the network, half the photo."""
+    assert ReflectSettings().photo_share == 0.5
+    assert ReflectSettings().photo_blur == 2.0

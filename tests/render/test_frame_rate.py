@@ -8,7 +8,7 @@ import math
 import pytest
 
 from stillwave.errors import InputError
-from stillwave.render.video import MAX_FPS, check_rate
+from stillwave.render.settings import MAX_FPS, check_rate
 
 
 @pytest.mark.parametrize("seconds, fps", [(8, 30), (1, MAX_FPS), (0.5, 0.5)])
@@ -33,11 +33,11 @@ def test_every_entry_point_refuses_1000_fps(tmp_path, make_synthetic_scene, caps
     from PIL import Image
 
     from stillwave.cli import main
-    from stillwave.pipeline import AnimateSettings, animate
+    from stillwave.animation import AnimateSettings, animate
     from stillwave.render.output import VideoSettings, render_video
-    from stillwave.render.timelapse import TimelapseVideoSettings
+    from stillwave.timelapse.video import TimelapseVideoSettings
     from stillwave.scene import create_scene
-    from stillwave.timelapse.pipeline import TimelapseSettings
+    from stillwave.timelapse.looks import TimelapseSettings
 
     photo, mask, refl = make_synthetic_scene(64, 48, shore=0.5)
     for name, a in (("p.png", photo), ("m.png", mask), ("r.png", refl)):

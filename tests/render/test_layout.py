@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 
-from stillwave.masks import WATER_THRESHOLD
 from stillwave.params import Params
 from stillwave.render import layout
 from stillwave.render.camera import NO_BOUNDARY, NO_BOUNDARY_LIMIT, Camera
@@ -22,10 +21,7 @@ def _glsl_const(name: str) -> float:
 
 
 def test_hand_copied_glsl_constants_agree_with_python():
-    # the march's water test: mask / 255 >= MASK_WATER exactly where mask >= WATER_THRESHOLD
-    mw = _glsl_const("MASK_WATER")
-    values = np.arange(256)
-    np.testing.assert_array_equal(values / 255.0 >= mw, values >= WATER_THRESHOLD)
+    # (the march's water test, MASK_WATER, is generated from Python: tests/viewer/test_mask_rule.py)
     assert _glsl_const("NO_BOUNDARY_LIMIT") == NO_BOUNDARY_LIMIT
     assert 1.0 < NO_BOUNDARY_LIMIT < NO_BOUNDARY
 

@@ -62,8 +62,9 @@ def test_onnx_backend_other_patch_size():
 
 def test_exported_graph_is_lean(tmp_path):
     """After ONNX Runtime's constant folding: no runtime shape arithmetic, gathers or boolean
-    indexing, one Resize, and only the four stride-2 convolutions keep an explicit (asymmetric
-    TF 'SAME') pad: the layout the speed was measured with (docs/SEGMENT.md)."""
+    indexing, one Resize per pyramid map and decoder step (3 + 2), and only the four stride-2
+    convolutions keep an explicit (asymmetric TF 'SAME') pad: the layout the speed was measured
+    with (docs/SEGMENT.md)."""
     import onnx
     import onnxruntime as ort
 
@@ -73,7 +74,7 @@ def test_exported_graph_is_lean(tmp_path):
     ort.InferenceSession(onnx_bytes(build_random_water(0)), so, providers=["CPUExecutionProvider"])
     ops = [n.op_type for n in onnx.load(str(tmp_path / "opt.onnx")).graph.node]
     assert not {"Gather", "NonZero", "Shape"} & set(ops), sorted(set(ops))
-    assert ops.count("Pad") <= 4 and ops.count("Resize") == 1 and ops.count("Conv") == 60
+    assert ops.count("Pad") <= 4 and ops.count("Resize") == 5 and ops.count("Conv") == 67
 
 
 def test_unknown_backend_is_rejected(shipped):

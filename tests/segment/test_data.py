@@ -75,7 +75,7 @@ def test_mining_keeps_the_hardest_composites_with_a_cap_per_photo(tmp_path):
 
     def lower_half(batch):
         p = np.zeros(batch.shape[:3], np.float32)
-        p[:, 256:] = 1.0  # a 64x64 composite is enlarged to the 512 patch (PatchSettings.upscale_small)
+        p[:, 256:] = 1.0  # a 64x64 composite is enlarged to the 512 patch (SegmentSettings.upscale_small)
         return p
 
     kept = mine_composites(tmp_path, [(files, seed)], photos, lower_half, keep=4, per_photo=0.5)

@@ -10,7 +10,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from stillwave.segment.infer import (PatchSettings, guided_upscale, patch_origins, pyramid_sizes, sharpen,
+from stillwave.segment.settings import SegmentSettings
+from stillwave.segment.infer import (guided_upscale, patch_origins, pyramid_sizes, sharpen,
                                      water_probability)
 
 
@@ -47,7 +48,7 @@ def test_a_photo_smaller_than_a_patch_is_enlarged_not_mirrored():
     assert len(seen) == 1 and seen[0].shape == (1, 512, 512, 3)
     np.testing.assert_array_equal(seen[0][0, 320:330], seen[0][0, 318:308:-1])  # padding: mirrored rows
     seen.clear()
-    r = water_probability(photo, predict, settings=PatchSettings(upscale_small=False))
+    r = water_probability(photo, predict, settings=SegmentSettings(upscale_small=False))
     assert r.levels == [(320, 200)] and r.mask.shape == (200, 320)
     np.testing.assert_array_equal(seen[0][0, :200, :320], photo)
 
@@ -68,7 +69,7 @@ def test_constant_model_gives_constant_mask_of_photo_size(shape, c):
     r = water_probability(photo, const(c))
     assert r.mask.shape == shape and r.mask.dtype == np.uint8
     assert int(r.mask.max()) - int(r.mask.min()) <= 1
-    assert abs(int(r.mask[0, 0]) - round(float(sharpen(np.float32(c), PatchSettings().gf_gain)) * 255)) <= 1
+    assert abs(int(r.mask[0, 0]) - round(float(sharpen(np.float32(c), SegmentSettings().gf_gain)) * 255)) <= 1
 
 
 def test_only_changed_patches_are_segmented_again():
@@ -90,7 +91,7 @@ def test_min_changed_skips_patches_with_few_changed_pixels():
     photo = np.zeros((1600, 2400, 3), np.uint8)
     photo[800:812, 1200:1212] = 255  # too small to survive at level 0, seen at level 1
     lit = water_probability(photo, predict)
-    fast = water_probability(photo, predict, settings=PatchSettings(min_changed=400))
+    fast = water_probability(photo, predict, settings=SegmentSettings(min_changed=400))
     assert lit.patches[2][0] > 0 and fast.patches[2][0] == 0
 
 

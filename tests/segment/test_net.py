@@ -1,4 +1,6 @@
-"""Shapes and determinism of the network, and TF's legacy bilinear resize."""
+"""Shapes and determinism of the networks, TF's legacy bilinear resize, and the shipped weights'
+record. The DeepLab water head is the training code's (stillwave_train.segment.deeplab: the
+baseline and teacher); the program's network is MOSAIC (tests/segment/test_mosaic.py)."""
 
 from __future__ import annotations
 
@@ -7,12 +9,24 @@ import pytest
 import torch
 
 from stillwave.segment.build import build_random_water
-from stillwave.segment.net import DeepLabV3MobileNetV2, WaterNet, tf_resize_bilinear
+from stillwave.segment.net import tf_resize_bilinear
+from stillwave_train.segment.deeplab import WaterNet
+
+
+def _random_deeplab(seed: int) -> WaterNet:
+    """The DeepLab water head with random weights, deterministic in `seed` (as build_random_water)."""
+    g = torch.Generator().manual_seed(seed)
+    net = WaterNet()
+    with torch.no_grad():
+        for p in net.parameters():
+            fan = max(1, p[0].numel()) if p.ndim > 1 else 1
+            p.copy_(torch.randn(p.shape, generator=g) * (1.0 / fan) ** 0.5 if p.ndim > 1 else torch.zeros(p.shape))
+    return net.eval()
 
 
 @pytest.mark.parametrize("h,w", [(64, 64), (65, 47), (96, 128)])
 def test_shapes(h, w):
-    net = build_random_water(0)
+    net = _random_deeplab(0)
     x = torch.randn(2, 3, h, w)
     with torch.inference_mode():
         lg = net(x)
@@ -36,7 +50,7 @@ def test_deterministic():
 
 
 def test_water_head_is_the_water_probability_of_the_classes():
-    net = build_random_water(0)
+    net = _random_deeplab(0)
     x = torch.randn(1, 3, 64, 64)
     with torch.inference_mode():
         logits = net.deeplab(x)
@@ -69,19 +83,6 @@ def test_bad_weights_file_is_a_user_error(tmp_path):
         build_water(f)
 
 
-def test_weights_round_trip(tmp_path):
-    from stillwave.segment.build import build_water, save_water_weights
-
-    net = build_random_water(5)
-    f = tmp_path / "w.safetensors"
-    save_water_weights(net, f, half=False)
-    back = build_water(f)
-    x = torch.randn(1, 3, 64, 64)
-    with torch.inference_mode():
-        torch.testing.assert_close(back(x), net(x))
-    assert isinstance(back, WaterNet) and isinstance(back.deeplab, DeepLabV3MobileNetV2)
-
-
 def test_shipped_weights_are_recorded():
     import hashlib
     import json
@@ -96,8 +97,5 @@ def test_shipped_weights_are_recorded():
     assert len(data) == rec["bytes"] <= 10 * 1024 * 1024
     assert rec["command"].startswith("python -m stillwave_train.segment.train --arch mosaic") and len(rec["git_commit"]) == 40
     notice = (WEIGHTS_DIR / "segment_NOTICE").read_text()
-    assert "Apache License" in notice and "mlcommons/mobile_open" in notice and "mlcommons/mobile_models" in notice
-    # the DeepLab weights shipped before issue 15 stay loadable with --weights, with their record
-    old = json.loads((WEIGHTS_DIR / "segment_water_deeplab.json").read_text())
-    assert hashlib.sha256((WEIGHTS_DIR / "segment_water_deeplab.safetensors").read_bytes()).hexdigest() == old["sha256"]
+    assert "Apache License" in notice and "mlcommons/mobile_open" in notice
     assert (WEIGHTS_DIR / "segment_LICENSE-Apache-2.0.txt").is_file()

@@ -6,7 +6,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from stillwave.segment.infer import PatchSettings, confine_soft_edge, water_probability
+from stillwave.segment.infer import confine_soft_edge, water_probability
+from stillwave.segment.settings import SegmentSettings
 
 
 def _mask():
@@ -61,8 +62,8 @@ def test_the_framework_applies_it():
         out[:, 20:60, 20:80] = 0.25  # a faint "water" patch in the sky of every patch
         return out
 
-    keep = water_probability(photo, predict, settings=PatchSettings(patch=256, soft_band=0.0, gf_gain=0.0)).mask
-    conf = water_probability(photo, predict, settings=PatchSettings(patch=256, gf_gain=0.0)).mask
+    keep = water_probability(photo, predict, settings=SegmentSettings(patch=256, soft_band=0.0, gf_gain=0.0)).mask
+    conf = water_probability(photo, predict, settings=SegmentSettings(patch=256, gf_gain=0.0)).mask
     assert keep[20:60, 20:80].max() > 20
     assert conf[20:60, 20:80].max() == 0
     np.testing.assert_array_equal(keep >= 128, conf >= 128)

@@ -22,7 +22,7 @@ def test_flatbuffer_reader_sees_the_graph(tflite_path):
 def test_state_dict_fits_the_network(tflite_path):
     import torch
 
-    from stillwave.segment.net import DeepLabV3MobileNetV2
+    from stillwave_train.segment.deeplab import DeepLabV3MobileNetV2
 
     sd, facts = state_dict_from_tflite(tflite_path)
     net = DeepLabV3MobileNetV2()

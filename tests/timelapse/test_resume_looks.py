@@ -14,7 +14,7 @@ import stillwave.reflect
 import stillwave.segment
 from stillwave.params import Params
 from stillwave.scene import FIT_BEST_FILE
-from stillwave.timelapse.pipeline import TimelapseSettings, timelapse
+from stillwave.timelapse.looks import TimelapseSettings, timelapse
 
 
 @pytest.fixture

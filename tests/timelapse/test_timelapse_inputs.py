@@ -103,7 +103,7 @@ def test_presets_reach_their_targets():
 
 
 def test_look_weights_hold_fade_and_loop():
-    from stillwave.render.timelapse import look_weights
+    from stillwave.timelapse.video import look_weights
 
     assert look_weights(0.0, 3, 4.0, 1.0) == (0, 1, 0.0)
     assert look_weights(0.99, 3, 4.0, 1.0)[2] == 0.0  # the hold

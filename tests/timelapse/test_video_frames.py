@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stillwave.render.timelapse import _blend
+from stillwave.timelapse.video import _blend
 
 
 @pytest.mark.parametrize("shape", [(36, 64, 3), (7, 5, 3), (1, 1, 3), (300, 200, 3)])

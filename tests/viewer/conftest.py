@@ -8,23 +8,12 @@ Canvases are small (192x108): the machines have 2 shared cores.
 from __future__ import annotations
 
 import base64
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-CHROMIUM = os.environ.get("STILLWAVE_CHROMIUM", "/usr/bin/chromium")
-BROWSER_ARGS = [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-gpu-driver-bug-workarounds",
-]
+from stillwave.viewer.testing import BROWSER_ARGS, CHROMIUM
 
 
 @pytest.fixture(scope="session")

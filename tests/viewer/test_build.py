@@ -16,7 +16,7 @@ from stillwave.errors import InputError
 from stillwave.params import PARAM_SPECS, Params
 from stillwave.scene import create_scene
 from stillwave.viewer.build import ViewerSettings, build_viewer_html, param_specs_js
-from stillwave.viewer.cli import SERVE_HOST, make_server
+from stillwave.commands.viewer import SERVE_HOST, make_server
 
 from .scenes import TEST_PARAMS, synthetic_scene
 

@@ -1,6 +1,6 @@
 """`stillwave animate`: photo -> segment -> reflect -> fit -> render (-> viewer), one command.
 
-Parses the options into stillwave.AnimateSettings and calls stillwave.animate (stillwave/pipeline.py),
+Parses the options into stillwave.AnimateSettings and calls stillwave.animate (stillwave/animation.py),
 which runs each stage's function in order on one scene folder; with --resume it skips every stage
 whose output is already complete.
 """
@@ -12,9 +12,14 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError, Interrupted
-from ..pipeline import EXAMPLE, example_photo
+from ..options import add_options, from_args
+from ..animation import EXAMPLE, AnimateSettings, example_photo
 
 __all__ = ["register", "run", "example_photo", "EXAMPLE"]
+
+#: {subcommand: (the settings classes whose fields are its options, its other arguments)};
+#: the other arguments say which photo, where the scene goes.
+OPTIONS = {"animate": ((AnimateSettings,), ("photo", "out", "example"))}
 
 
 def register(sub) -> None:
@@ -30,28 +35,13 @@ def register(sub) -> None:
     p.add_argument("photo", nargs="?", help="the photo (omit with --example)")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="scene folder to write")
     p.add_argument("--example", action="store_true", help="use the bundled example photo (a calm lake at night, LGPL-3)")
-    p.add_argument("--mask", metavar="FILE", help="your own water mask (white = water) instead of the network's")
-    p.add_argument("--seed", type=int, default=0, help="seed of the search and the waves (default 0)")
-    p.add_argument("--budget-seconds", type=float, default=60.0, help="time for the parameter search (default 60)")
-    p.add_argument("--max-evals", type=int, default=None, help="also stop the search after this many evaluations (reproducible runs)")
-    p.add_argument("--size", metavar="WxH", help="video size (default: the photo's, longest side at most 1920)")
-    p.add_argument("--seconds", type=float, default=8.0, help="loop length (default 8)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30, at most 120)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="edit a fitted parameter before rendering (repeatable)")
-    p.add_argument("--ball", action="append", default=[], metavar="U,V[,RADIUS[,COLOUR]]",
-                   help="a beach ball floating on the water at photo point U,V (0..1, on the water), RADIUS metres "
-                        "(default 0.5), COLOUR #rrggbb or a name (default #e8312a); repeatable; stored in scene.json")
-    p.add_argument("--no-viewer", action="store_true", help="do not write viewer.html")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--force", action="store_true", help="start over in an existing OUT")
-    g.add_argument("--resume", action="store_true", help="continue an earlier run in OUT, skipping completed stages")
+    add_options(p, AnimateSettings, skip=("resume", "force"))
+    add_options(p.add_mutually_exclusive_group(), AnimateSettings, only=("force", "resume"))
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from ..pipeline import AnimateSettings, animate
-    from ..render.balls import parse_ball
-    from ..render.video import parse_size
+    from ..animation import animate
 
     if args.example:
         if args.photo:
@@ -61,12 +51,7 @@ def run(args) -> int:
         raise InputError("no photo given: `stillwave animate PHOTO -o OUT/` (or --example)")
     else:
         photo = Path(args.photo)
-    settings = AnimateSettings(
-        mask=args.mask, seed=args.seed, budget_seconds=args.budget_seconds, max_evals=args.max_evals,
-        size=parse_size(args.size) if args.size else None, seconds=args.seconds, fps=args.fps, sets=tuple(args.set),
-        balls=tuple(parse_ball(b) for b in args.ball),
-        viewer=not args.no_viewer, resume=args.resume, force=args.force,
-    )
+    settings = from_args(AnimateSettings, args)
     try:
         res = animate(photo, args.out, settings, progress=lambda m: print(m, file=sys.stderr, flush=True))
     except Interrupted:

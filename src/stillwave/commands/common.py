@@ -28,9 +28,11 @@ def chosen_params(scene: Scene | None, params_file: str | None, sets: list[str] 
     return parse_set_args(sets or [], base)
 
 
-def add_param_options(p) -> None:
+def add_param_options(p, *, index: bool = True) -> None:
+    """--params and --set (and --index, unless the command's settings have it)."""
     p.add_argument("--params", metavar="P.json", help="parameters to use (our format or the authors' demo format) instead of the scene's")
-    p.add_argument("--index", type=int, default=0, help="which parameter set of a time-lapse scene to use (default 0)")
+    if index:
+        p.add_argument("--index", type=int, default=0, help="which parameter set of a time-lapse scene to use (default 0)")
     p.add_argument(
         "--set", action="append", metavar="NAME=VALUE", default=[],
         help="edit one parameter, e.g. --set windspeed=12 --set fov=60 (repeatable; the names are listed at the end of --help)",

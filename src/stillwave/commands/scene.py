@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from ..scene import create_scene
 
+#: {subcommand: (settings classes, its arguments)}: `scene` has no settings, only files.
+OPTIONS = {"scene": ((), ("photo", "out", "mask", "reflection", "params", "force"))}
+
 
 def register(sub) -> None:
     p = sub.add_parser(

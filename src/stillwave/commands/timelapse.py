@@ -1,7 +1,7 @@
 """`stillwave timelapse`: one photo -> a colour time-lapse whose water reflections follow (paper §6).
 
 Parses the options into stillwave.TimelapseSettings and calls stillwave.timelapse
-(stillwave/timelapse/pipeline.py); docs/TIMELAPSE.md.
+(stillwave/timelapse/looks.py); docs/TIMELAPSE.md.
 """
 
 from __future__ import annotations
@@ -11,12 +11,18 @@ import sys
 from pathlib import Path
 
 from ..errors import Interrupted
+from ..options import add_options, from_args
+from ..timelapse.looks import TimelapseSettings
 
 __all__ = ["register", "run"]
 
+#: {subcommand: (the settings classes whose fields are its options, its other arguments)};
+#: the other arguments say which photo, where the scene goes.
+OPTIONS = {"timelapse": ((TimelapseSettings,), ("photo", "out"))}
+
 
 def register(sub) -> None:
-    from ..timelapse.transfer import PRESETS, TRANSFER_METHODS
+    from ..timelapse.transfer import PRESETS
 
     p = sub.add_parser(
         "timelapse",
@@ -32,43 +38,15 @@ def register(sub) -> None:
     )
     p.add_argument("photo", help="the photo")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="scene folder to write")
-    p.add_argument("--ref", action="append", default=[], metavar="IMAGE",
-                   help="a look: the photo recoloured after this image's colours (any size; repeatable)")
-    p.add_argument("--preset", action="append", default=[], metavar="NAME",
-                   help=f"a built-in look ({', '.join(PRESETS)}; repeatable)")
-    p.add_argument("--transfer", default="linear", choices=TRANSFER_METHODS,
-                   help="colour transfer for --ref looks (default linear: POT's Gaussian optimal-transport map)")
-    p.add_argument("--seconds-per-look", type=float, default=4.0, help="video seconds per look (default 4)")
-    p.add_argument("--hold", type=float, default=1.0, help="seconds a look is shown before fading to the next (default 1)")
-    p.add_argument("--size", metavar="WxH", help="video size (default: the photo's, longest side at most 1920)")
-    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30, at most 120)")
-    p.add_argument("--budget-seconds", type=float, default=30.0, help="parameter search time per look (default 30)")
-    p.add_argument("--max-evals", type=int, default=None, help="also stop each search after this many evaluations (reproducible runs)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the searches, the transfer's samples and the waves (default 0)")
-    p.add_argument("--textures", default="map", choices=("map", "network"),
-                   help="each look's reflection texture: map (default: the photo's texture through the look's colour "
-                        "map, one network run, the same reflections in every look) or network (the network on each "
-                        "look's recoloured photo, as the paper; one run per look)")
-    p.add_argument("--mask", metavar="FILE", help="your own water mask (white = water) instead of the network's")
-    p.add_argument("--no-video", action="store_true", help="do not render timelapse.mp4")
-    p.add_argument("--no-viewer", action="store_true", help="do not write viewer.html")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--force", action="store_true", help="start over in an existing OUT")
-    g.add_argument("--resume", action="store_true", help="continue an earlier run in OUT, keeping finished looks")
+    add_options(p, TimelapseSettings, skip=("resume", "force"))
+    add_options(p.add_mutually_exclusive_group(), TimelapseSettings, only=("force", "resume"))
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from ..render.video import parse_size
-    from ..timelapse import TimelapseSettings, timelapse
+    from ..timelapse import timelapse
 
-    settings = TimelapseSettings(
-        refs=tuple(args.ref), presets=tuple(args.preset), transfer=args.transfer,
-        seconds_per_look=args.seconds_per_look, hold=args.hold, size=parse_size(args.size) if args.size else None,
-        fps=args.fps, budget_seconds=args.budget_seconds, max_evals=args.max_evals, seed=args.seed, mask=args.mask,
-        textures=args.textures,
-        video=not args.no_video, viewer=not args.no_viewer, resume=args.resume, force=args.force,
-    )
+    settings = from_args(TimelapseSettings, args)
     try:
         res = timelapse(Path(args.photo), args.out, settings, progress=lambda m: print(m, file=sys.stderr, flush=True))
     except Interrupted:

@@ -12,11 +12,10 @@ from .._lazy import lazy_exports
 
 _EXPORTS = {
     "fit_scene": ".stage",
-    "FitSettings": ".stage",
+    "FitSettings": ".settings",
     "FitOutput": ".stage",
     "FitInterrupted": ".stage",
     "estimate_params": ".search",
-    "FitConfig": ".search",
     "FitResult": ".search",
     "Energy": ".energy",
 }

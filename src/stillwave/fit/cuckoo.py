@@ -3,9 +3,8 @@
 Yang & Deb's cuckoo search as the paper describes it: 25 nests; per iteration a Lévy-flight egg
 from every nest (Mantegna's method, beta = 1.5) laid in a random nest, a mutation egg per nest,
 and the 5 worst nests replaced by random eggs; stop when the smoothed best energy stalls
-(s = 100, epsilon = 1e-4). ``pipelined=True`` is the supplemental's Algorithm 2: the candidates
-of iteration k are rendered (in a worker thread) while those of k-1 are scored, and the nests
-are updated lazily with k-1's scores.
+(s = 100, epsilon = 1e-4). This is the supplemental's Algorithm 1; its pipelined Algorithm 2
+(render iteration k while scoring k-1) is not shipped.
 
 Two slips in the paper's text, handled here (docs/FIT.md):
 
@@ -20,7 +19,6 @@ Two slips in the paper's text, handled here (docs/FIT.md):
 from __future__ import annotations
 
 import math
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,7 +88,6 @@ class CuckooSearch:
     smoothing: int = 100
     eps: float = 1e-4
     termination: str = "abs"
-    pipelined: bool = False
     x0: np.ndarray | None = None  #: optional initial egg(s), (m, d), placed in the first nests
 
     name = "cuckoo"
@@ -140,18 +137,15 @@ class CuckooSearch:
         worst = np.argsort(fit, kind="stable")[-len(eggs) :]
         nests[worst], fit[worst] = eggs, f_eggs
 
-    # --- the two algorithms -----------------------------------------------------------------
+    # --- the algorithm ---------------------------------------------------------------------
     def run(self, ev: Evaluator, rng: np.random.Generator) -> np.ndarray:
         try:
-            if self.pipelined:
-                self._run_pipelined(ev, rng)
-            else:
-                self._run_serial(ev, rng)
+            self._run(ev, rng)
         except BudgetExhausted:
             pass
         return ev.best_x
 
-    def _run_serial(self, ev: Evaluator, rng) -> None:
+    def _run(self, ev: Evaluator, rng) -> None:
         nests, fit = self._init(ev, rng)
         energies: list[float] = []
         while True:
@@ -166,43 +160,3 @@ class CuckooSearch:
             if should_terminate(energies, self.smoothing, self.eps, self.termination):
                 ev.terminated = True
                 return
-
-    def _run_pipelined(self, ev: Evaluator, rng) -> None:
-        """Algorithm 2: render iteration k while scoring k-1; lazy nest updates."""
-        nests, fit = self._init(ev, rng)
-        energies: list[float] = []
-        pending = None  # (future of frames, levy eggs, targets, mut eggs, rand eggs) of k-1
-        n = self.n_nests
-        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="cuckoo-render") as pool:
-            try:
-                while True:
-                    lev, targets = self._levy_eggs(rng, nests, nests[np.argmin(fit)])
-                    mut = self._mutation_eggs(rng, nests)
-                    rnd = self._random_eggs(rng, ev.dim)
-                    cand = np.concatenate([lev, mut, rnd])
-                    frames_prev = pending[0].result() if pending else None
-                    ev.check(len(cand))
-                    fut = pool.submit(ev.render, cand)
-                    if pending is not None:
-                        self._update(ev, nests, fit, frames_prev, pending[1:], n)
-                        energies.append(float(fit.min()))
-                        ev.end_iteration(algorithm="cuckoo-pipelined")
-                        if should_terminate(energies, self.smoothing, self.eps, self.termination):
-                            ev.terminated = True
-                            fut.result()
-                            return
-                    pending = (fut, cand, targets)
-            except BudgetExhausted:
-                # score what was already rendered: those evaluations were paid for
-                if pending is not None:
-                    frames = pending[0].result()
-                    self._update(ev, nests, fit, frames, pending[1:], n)
-                    ev.end_iteration(algorithm="cuckoo-pipelined")
-                raise
-
-    def _update(self, ev, nests, fit, frames, meta, n) -> None:
-        cand, targets = meta
-        f = ev.score(frames, cand)
-        self._lay(nests, fit, cand[:n], f[:n], targets)
-        self._mutate(nests, fit, cand[n : 2 * n], f[n : 2 * n])
-        self._abandon(nests, fit, cand[2 * n :], f[2 * n :])

@@ -1,5 +1,5 @@
 """The energy of paper §4.1: E = DISTS(render, photo) + lambda * Hellinger(HSV 24x8x8), lambda = 1,
-plus (issue 13) mu * the detail term, mu = :data:`DETAIL_WEIGHT`.
+plus mu * the detail term, mu = :data:`DETAIL_WEIGHT`.
 
 Both images are the crop of the water's bounding box resized to a square (256 x 256 for the
 full energy); the candidate is rendered with the full photo's camera restricted to that crop
@@ -8,15 +8,15 @@ deterministic. The target is the renderer's own resampling of the photo over tha
 pixels without water are identical in both images.
 
 Variants (:data:`VARIANTS`) trade fidelity for speed; ``full`` is the paper's. The cheap ones
-render smaller, with a coarser FFT grid, and run fewer or smaller VGG stages; bench/fit.py
+render smaller and give DISTS a smaller input (``tiny`` also marches fewer steps); bench/fit.py
 measures how well each ranks candidates like ``full`` (Spearman) and how fast it is.
 
-The detail term (:func:`detail_term`): the mean over 3 scales (the crop, and box-downsampled by
-2 and 4) of |log(mean luminance-gradient magnitude of the render's water / the photo's)|, inside
-the water mask. DISTS and the colour histogram hardly see how much fine ripple a surface has (a
-smeared, marbled sea and a rippled one score alike: docs/FIT.md, issue 13), the image statistic
-"how much gradient energy does the water carry at each scale" does; it is a plain image
-statistic of the photo, like the histogram, not a parameter prior.
+The detail term (:func:`detail_term`, from detail.py, which finedetail.py shares): the mean over
+3 scales (the crop, and box-downsampled by 2 and 4) of |log(mean luminance-gradient magnitude of
+the render's water / the photo's)|, inside the water mask. DISTS and the colour histogram hardly
+see how much fine ripple a surface has (a smeared, marbled sea and a rippled one score alike:
+docs/FIT.md), the image statistic "how much gradient energy does the water carry at each scale"
+does; it is a plain image statistic of the photo, like the histogram, not a parameter prior.
 """
 
 from __future__ import annotations
@@ -27,9 +27,10 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import NoWaterError
-from ..masks import WATER_THRESHOLD
+from ..masks import WATER_THRESHOLD, is_water
 from ..params import Params
 from .colors import color_stats_batch, solve_colors
+from .detail import detail_term, gradient_means
 from .variants import DETAIL_WEIGHT, FINE_SHARE, VARIANTS, EnergyVariant, energy_variant
 from .dists import DISTS, Backbone, load_backbone
 from .histogram import hsv_histograms, hellinger
@@ -39,8 +40,6 @@ __all__ = ["EnergyVariant", "VARIANTS", "Energy", "energy_variant", "water_windo
 
 #: lambda of the paper: weight of the colour term.
 LAMBDA = 1.0
-#: Box-downsampling factors at which the detail term compares gradient magnitudes.
-DETAIL_SCALES = (1, 2, 4)
 #: Wave seed and time of every energy evaluation within a fit (fixed: deterministic energies).
 SEARCH_SEED = 0
 SEARCH_TIME = 0.0
@@ -60,48 +59,13 @@ class EnergyTerms:
     detail: np.ndarray | None = None  #: (B,) E_D (see detail_term), unweighted
 
 
-def _luma(frames: np.ndarray) -> np.ndarray:
-    f = np.asarray(frames, dtype=np.float32)
-    return (0.299 * f[..., 0] + 0.587 * f[..., 1] + 0.114 * f[..., 2]) / 255.0
-
-
-def scaled_water(water: np.ndarray, k: int) -> np.ndarray:
-    """``water`` ((h, w) bool) box-downsampled by ``k``: a cell is water when most of it is (the
-    cells gradient_means averages over at that scale)."""
-    h, w = water.shape
-    hh, ww = (h // k) * k, (w // k) * k
-    return water[:hh, :ww].reshape(hh // k, k, ww // k, k).mean(axis=(1, 3)) > 0.5
-
-
-def gradient_means(frames: np.ndarray, water: np.ndarray, scales: Sequence[int] = DETAIL_SCALES) -> np.ndarray:
-    """(B, len(scales)) mean luminance-gradient magnitude inside ``water`` ((h, w) bool) of
-    (B, h, w, 3) frames, after box-downsampling by each scale."""
-    lum = _luma(frames)
-    b, h, w = lum.shape
-    out = np.zeros((b, len(scales)), np.float64)
-    for j, k in enumerate(scales):
-        hh, ww = (h // k) * k, (w // k) * k
-        l = lum[:, :hh, :ww].reshape(b, hh // k, k, ww // k, k).mean(axis=(2, 4))
-        m = scaled_water(water, k)
-        if not m.any():
-            continue
-        gy, gx = np.gradient(l, axis=(1, 2))
-        out[:, j] = np.hypot(gx, gy)[:, m].mean(axis=1)
-    return out
-
-
-def detail_term(frame_grads: np.ndarray, target_grads: np.ndarray, eps: float = 1e-4) -> np.ndarray:
-    """(B,) mean over scales of |log((g_render + eps) / (g_photo + eps))| (gradient_means' rows)."""
-    return np.abs(np.log((frame_grads + eps) / (np.asarray(target_grads)[None] + eps))).mean(axis=1)
-
-
-def water_window(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> tuple[float, float, float, float]:
-    """Bounding box (x0, y0, x1, y1) of the water (mask >= threshold), normalised image coordinates."""
+def water_window(mask: np.ndarray) -> tuple[float, float, float, float]:
+    """Bounding box (x0, y0, x1, y1) of the water (masks.is_water), normalised image coordinates."""
     if mask.ndim != 2:
         raise ValueError(f"mask must be (H, W), got {mask.shape}")
-    ys, xs = np.nonzero(mask >= threshold)
+    ys, xs = np.nonzero(is_water(mask))
     if len(xs) == 0:
-        raise NoWaterError(f"the mask has no water (no pixel >= {threshold}): nothing to fit")
+        raise NoWaterError(f"the mask has no water (no pixel >= {WATER_THRESHOLD}): nothing to fit")
     h, w = mask.shape
     return (xs.min() / w, ys.min() / h, (xs.max() + 1) / w, (ys.max() + 1) / h)
 
@@ -232,14 +196,14 @@ class Energy:
 
 
 def _window_mask(mask: np.ndarray, window, size: int) -> np.ndarray:
-    """(size, size) bool: the water (mask >= WATER_THRESHOLD) of the window, resampled."""
+    """(size, size) bool: the water (masks.is_water) of the window, resampled."""
     import cv2
 
     h, w = mask.shape
     x0, y0, x1, y1 = window
     r0, r1 = int(np.floor(y0 * h)), max(int(np.ceil(y1 * h)), int(np.floor(y0 * h)) + 1)
     c0, c1 = int(np.floor(x0 * w)), max(int(np.ceil(x1 * w)), int(np.floor(x0 * w)) + 1)
-    crop = (mask[r0:r1, c0:c1] >= WATER_THRESHOLD).astype(np.float32)
+    crop = is_water(mask[r0:r1, c0:c1]).astype(np.float32)
     return cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA) >= 0.5
 
 

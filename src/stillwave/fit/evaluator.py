@@ -1,8 +1,8 @@
 """Book-keeping shared by every search: budget, best so far, one log line per iteration.
 
 A search sees a :class:`Problem` (batches of unit vectors in [0, 1]^d -> energies, split into
-``render`` and ``score`` so the paper's pipelined cuckoo search can overlap them) through an
-:class:`Evaluator`, which counts evaluations and seconds and stops the search at its budget.
+``render`` and ``score``) through an :class:`Evaluator`, which counts evaluations and seconds and
+stops the search at its budget.
 """
 
 from __future__ import annotations

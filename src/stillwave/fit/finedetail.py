@@ -1,12 +1,12 @@
-"""The detail term at the scale the water is shown (issue 13): small windows of the water rendered
+"""The detail term at the scale the water is shown: small windows of the water rendered
 at the photo's own resolution (and at a 1080-line video's, for bigger photos) with the video's FFT
 grid, whose luminance-gradient magnitude is compared with the photo's in the same windows.
 
 Why: the energy's crop is scored at 128-256 px with a 128² FFT grid, which has no waves shorter
 than two of its cells (2-16 m at the patch sizes searched). In those frames a storm looks as
-finely detailed as a calm lake's ripples, so the search bought ripple detail with wind and
-choppiness; the same sets rendered for the video (512² grid, 1080 lines) or judged at the photo's
-size came out 1.2-2.3 times rougher than the photo (docs/FIT.md, sixth session). The windows show
+finely detailed as a calm lake's ripples, so a search on the crop alone buys ripple detail with
+wind and choppiness, and its sets rendered for the video (512² grid, 1080 lines) or judged at the
+photo's size come out 1.2-2.3 times rougher than the photo (docs/FIT.md). The windows show
 the sea that is shown: the short waves and their scale in pixels are the video's.
 
 The statistic is pooled per resolution level over the windows' water pixels, at box scales 1 and 2
@@ -23,9 +23,9 @@ from typing import Sequence
 
 import numpy as np
 
-from ..masks import WATER_THRESHOLD
+from ..masks import is_water
 from ..params import Params
-from .energy import gradient_means, scaled_water
+from .detail import gradient_means, scaled_water
 
 __all__ = ["FineDetail", "FINE_GRID", "FINE_WINDOW", "FINE_WINDOWS", "FINE_SCALES", "VIDEO_LINES", "pick_windows"]
 
@@ -52,7 +52,7 @@ def pick_windows(mask: np.ndarray, size: int = FINE_WINDOW, count: int = FINE_WI
     h, w = mask.shape
     if h < size or w < size:
         return []
-    water = (mask >= WATER_THRESHOLD).astype(np.float32)
+    water = is_water(mask).astype(np.float32)
     frac = cv2.boxFilter(water, -1, (size, size), normalize=True, borderType=cv2.BORDER_CONSTANT)
     half = size // 2
     # a centre (r, c) covers rows r - half .. r - half + size - 1; keep those fully inside
@@ -109,7 +109,7 @@ class FineDetail:
             if not corners:
                 continue
             wins = [(x / iw, y / ih, (x + self.size) / iw, (y + self.size) / ih) for x, y in corners]
-            water = [im.mask[y : y + self.size, x : x + self.size] >= WATER_THRESHOLD for x, y in corners]
+            water = [is_water(im.mask[y : y + self.size, x : x + self.size]) for x, y in corners]
             crops = np.stack([im.photo[y : y + self.size, x : x + self.size] for x, y in corners])
             weights = np.array([[float(scaled_water(m, f).sum()) for f in FINE_SCALES] for m in water])
             target = self._pool(crops[:, None], water, weights)[0]

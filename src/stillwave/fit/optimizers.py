@@ -5,8 +5,7 @@
   random points, so both sides of the wind/height ambiguity (paper §4) get their own run.
 * ``de``: JADE (Zhang & Sanderson 2009), differential evolution current-to-pbest/1/bin with
   adaptive F and CR and an archive; the default (search.DEFAULT_OPTIMIZER), by measurement.
-* ``random``: uniform random search, the floor any search must beat.
-* ``cuckoo`` / ``cuckoo-pipelined``: the paper's search (cuckoo.py).
+* ``cuckoo``: the paper's search (cuckoo.py).
 
 All work on [0, 1]^d through an :class:`~stillwave.fit.evaluator.Evaluator` and are seeded.
 """
@@ -22,7 +21,7 @@ import numpy as np
 from .cuckoo import CuckooSearch
 from .evaluator import BudgetExhausted, Evaluator
 
-__all__ = ["CMAES", "JADE", "RandomSearch", "OPTIMIZERS", "make_optimizer"]
+__all__ = ["CMAES", "JADE", "OPTIMIZERS", "make_optimizer"]
 
 
 @dataclass
@@ -149,31 +148,8 @@ class JADE:
         return ev.best_x
 
 
-@dataclass
-class RandomSearch:
-    batch: int = 16
-    starts: np.ndarray | None = None
-
-    name = "random"
-
-    def run(self, ev: Evaluator, rng: np.random.Generator) -> np.ndarray:
-        try:
-            if self.starts is not None:
-                ev.evaluate(np.atleast_2d(self.starts))
-            while True:
-                ev.evaluate(rng.random((self.batch, ev.dim)))
-                ev.end_iteration(algorithm="random")
-        except BudgetExhausted:
-            pass
-        return ev.best_x
-
-
 def _cuckoo(starts=None, **kw):
     return CuckooSearch(x0=starts, **kw)
-
-
-def _cuckoo_pipelined(starts=None, **kw):
-    return CuckooSearch(x0=starts, pipelined=True, **kw)
 
 
 #: name -> factory(starts=None, **options)
@@ -184,8 +160,6 @@ OPTIMIZERS: dict[str, Callable[..., object]] = {
     "cmaes": lambda starts=None, **kw: CMAES(starts=starts, **kw),
     "de": lambda starts=None, **kw: JADE(starts=starts, **kw),
     "cuckoo": _cuckoo,
-    "cuckoo-pipelined": _cuckoo_pipelined,
-    "random": lambda starts=None, **kw: RandomSearch(starts=starts, **kw),
 }
 
 

@@ -1,4 +1,4 @@
-"""What a photo says about its camera beyond the energy (issue 13): search boxes and the horizon.
+"""What a photo says about its camera beyond the energy: search boxes and the horizon.
 
 ``SEARCH_RANGES``: named boxes for the search's camera numbers, inside the Params ranges (which
 stay valid for `--set` edits and the viewer). ``authors``: the span of the authors' 26 published
@@ -15,7 +15,7 @@ horizon lies hidden (bench/fit.py's synthetic scenes are such lakes).
 
 ``CameraPrior``: a soft prior on the camera (opt-in, ``--camera-prior 0.05``; off by default: on the
 authors' scenes it moved the fov into the lens band but met no more targets, and it costs the
-synthetic suite, docs/FIT.md fourth session), added to
+synthetic suite, docs/FIT.md), added to
 the energy like the coverage penalty: nothing inside a band, quadratic outside it.
 * the vertical field of view: the lenses photos are taken with. A phone's main camera (26 mm
   equivalent, 4:3) has 53 deg vertically in landscape and 67 deg in portrait; a 24-50 mm lens on a
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..masks import WATER_THRESHOLD
+from ..masks import is_water
 from ..params import Params
 
 __all__ = ["CameraPrior", "CAMERA_PRIOR_WEIGHT", "exif_vfov", "vfov_from_35mm", "SEARCH_RANGES", "clip_to_ranges", "open_water_top", "horizon_penalty", "HORIZON_WEIGHT",
@@ -70,9 +70,9 @@ def clip_to_ranges(p: Params, ranges: dict) -> Params:
     return p.replace(**{k: min(max(getattr(p, k), a), b) for k, (a, b) in ranges.items()})
 
 
-def open_water_top(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> float | None:
+def open_water_top(mask: np.ndarray) -> float | None:
     """Normalised row (0 top) of the expected horizon when the mask looks like open water, else None."""
-    m = np.asarray(mask) >= threshold
+    m = is_water(mask)
     h, w = m.shape
     has = m.any(axis=0)
     edge = max(1, w // 100)

@@ -14,96 +14,26 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
 from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
-from .energy import DEFAULT_RIDGE, DETAIL_WEIGHT, FINE_SHARE, Energy, energy_variant
+from .energy import DEFAULT_RIDGE, Energy, energy_variant
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
-from .optimizers import OPTIMIZERS, make_optimizer
-from .priors import (HORIZON_WEIGHT, SEARCH_RANGES, CameraPrior, clip_to_ranges, horizon_penalty,
-                     open_water_top)
+from .optimizers import DEFAULT_OPTIMIZER, make_optimizer
+from .priors import HORIZON_WEIGHT, CameraPrior, clip_to_ranges, horizon_penalty, open_water_top
+from .settings import FitSettings
 
-__all__ = ["FitConfig", "FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts",
+__all__ = ["FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts",
            "make_energy"]
 
-#: Chosen by measurement (bench/fit.py, docs/FIT.md): JADE reached the lowest full energy in
-#: 60 s on most benchmark scenes, once the energy penalised cameras that leave water uncovered.
-from .optimizers import DEFAULT_OPTIMIZER  # noqa: E402 (re-exported)
 _GEOM_IDX = np.array([PARAM_NAMES.index(n) for n in GEOMETRY_NAMES])
 #: Indices, within the geometry vector, of wind speed and camera height (the ambiguous pair).
 _AMBIGUOUS = (GEOMETRY_NAMES.index("windspeed"), GEOMETRY_NAMES.index("height"))
 #: Range of log10 of the colour solve's ridge weight, the search's extra coordinate.
 RIDGE_LOG10 = (-2.0, 0.5)
-
-
-@dataclass
-class FitConfig:
-    optimizer: str = DEFAULT_OPTIMIZER
-    budget_seconds: float | None = 60.0  #: wall seconds for everything, final rescoring included
-    max_evals: int | None = None  #: or an evaluation budget (the search alone)
-    seed: int = 0
-    variant: str = "cheap"  #: energy of the search
-    final_variant: str | None = "full"  #: energy of the final decision (None: skip)
-    colors: str = "solve"  #: "solve" (least squares, search the 7 geometry numbers) or "search" (all 22)
-    screen: int = 32  #: Sobol screening points for the multi-start (0: none)
-    n_starts: int = 3
-    rescore_top: int = 4  #: distinct best candidates rescored with the final energy
-    rescore_share: float = 0.0  #: budget fraction kept for that rescoring (at least 3 full evaluations' time)
-    optimizer_options: dict = field(default_factory=dict)
-    polish: float = 0.0  #: budget fraction for polishing the best candidate's colours on fixed geometry (solve mode)
-    torch_threads: int | None = 1  #: DISTS threads during the fit (1: rendering overlaps it on the other core)
-    #: energy of the refinement that ends the search (None: none). The cheap energy ranks the good
-    #: candidates of some photos poorly (real-plasma: Spearman 0.05 with ``full`` over the 40 best);
-    #: ``full-bf16`` is the full energy with bf16 convolutions (Spearman 1.0 there), so the last
-    #: ``refine_share`` of the search continues on it, from the best distinct cheap candidates.
-    #: Not for the paper's cuckoo search, which stays as the paper describes it.
-    refine_variant: str | None = "full-bf16"
-    refine_share: float = 0.3  #: share of the search's seconds (or of max_evals) for the refinement
-    refine_pop: int = 12  #: JADE population of the refinement, seeded with the best distinct candidates
-    refine_evals: int | None = None  #: evaluations of the refinement with max_evals (default: refine_share of it)
-    #: FFT grid of every energy of the fit (None: the variants' own, 128; 512 is the video's)
-    grid: int | None = None
-    #: the box searched for camera numbers: a name of priors.SEARCH_RANGES or {name: (lo, hi)}
-    ranges: str | dict = "full"
-    #: the horizon prior for open water (priors.open_water_top): its weight (0: off)
-    horizon_weight: float = 0.0
-    #: weight of the energy's detail term (energy.detail_term) in every energy of the fit
-    detail_weight: float = DETAIL_WEIGHT
-    #: the share of that detail term measured where the water is shown (fit.finedetail: windows at
-    #: the photo's resolution with the video's grid); the rest on the search's crop (0: all of it)
-    fine_share: float = FINE_SHARE
-    #: weight of the soft camera prior (priors.CameraPrior: fov of ordinary lenses, or the EXIF
-    #: lens's; height and pitch of the paper's sets), in every comparison of the fit; 0: off (the
-    #: default: measured on the authors' scenes it did not pay for what it costs the synthetic suite,
-    #: docs/FIT.md fourth session); priors.CAMERA_PRIOR_WEIGHT (0.05) is the measured weight
-    camera_prior: float = 0.0
-    #: the photo's vertical fov from its EXIF 35-mm equivalent (priors.exif_vfov), the fov prior's centre
-    exif_fov: float | None = None
-    #: the final decision averages the full energy over this many views of the sea: the loop's
-    #: times k T / n (k = 0 .. n-1) of the search's wave seed; 1: the search's view alone
-    final_views: int = 1
-    #: FFT grid of the final decision's views (None: the fit's; 512: the video's, so the sea shown)
-    final_grid: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.optimizer not in OPTIMIZERS:
-            raise ValueError(f"unknown optimizer {self.optimizer!r}; choose from {', '.join(OPTIMIZERS)}")
-        if self.colors not in ("solve", "search"):
-            raise ValueError(f"colors must be solve or search, got {self.colors!r}")
-        if isinstance(self.ranges, str) and self.ranges not in SEARCH_RANGES:
-            raise ValueError(f"unknown ranges {self.ranges!r}; choose from {', '.join(SEARCH_RANGES)}")
-        if not (isinstance(self.final_views, int) and self.final_views >= 1):
-            raise ValueError(f"final_views must be an integer >= 1, got {self.final_views!r}")
-        if not self.camera_prior >= 0:
-            raise ValueError(f"camera_prior must be >= 0, got {self.camera_prior!r}")
-
-    @property
-    def box(self) -> dict:
-        """The searched box, {name: (lo, hi)} (empty: the full Params ranges)."""
-        return dict(SEARCH_RANGES[self.ranges]) if isinstance(self.ranges, str) else dict(self.ranges)
 
 
 @dataclass
@@ -299,8 +229,9 @@ def pick_starts(x: np.ndarray, f: np.ndarray, n: int, dims: Sequence[int], min_d
 
 def estimate_params(
     images,
-    config: FitConfig = FitConfig(),
+    config: FitSettings = FitSettings(),
     *,
+    exif_fov: float | None = None,
     start: Params | None = None,
     extra_starts: Sequence[Params] = (),
     backbone=None,
@@ -330,12 +261,12 @@ def estimate_params(
     start = start or Params()
     backbone = backbone or load_backbone()
     if energies is None:
-        cheap, final = (make_energy(images, v, config, backbone) if v else None for v in (config.variant, config.final_variant))
+        cheap, final = (make_energy(images, v, config, backbone) if v else None for v in (config.energy, config.final_energy))
         refine = None
     else:
         cheap, final, refine = (*energies, None)[:3]
     if refine is None and _refines(config):
-        refine = make_energy(images, config.refine_variant, config, backbone)
+        refine = make_energy(images, config.refine, config, backbone)
     if not _refines(config):
         refine = None
     box = config.box
@@ -343,7 +274,7 @@ def estimate_params(
         start = clip_to_ranges(start, box)
         extra_starts = [clip_to_ranges(p, box) for p in extra_starts]
     problem = GeometryProblem(cheap, start, config.colors, ranges=box if config.colors == "solve" else None,
-                              **_horizon(images, config))
+                              **_horizon(images, config, exif_fov))
     rng = np.random.default_rng(config.seed)
     import torch
 
@@ -357,27 +288,27 @@ def estimate_params(
         torch.set_num_threads(threads0)
 
 
-def make_energy(images, variant: str, config: FitConfig, backbone) -> Energy:
+def make_energy(images, variant: str, config: FitSettings, backbone) -> Energy:
     """The energy ``variant`` as the fit uses it: with config's grid and detail weight."""
     return Energy(images, energy_variant(variant, config.grid), backbone=backbone, detail=config.detail_weight,
                   fine_share=config.fine_share)
 
 
-def _horizon(images, config: FitConfig) -> dict:
+def _horizon(images, config: FitSettings, exif_fov: float | None = None) -> dict:
     """The priors of the problem: the horizon's (open water) and the camera's."""
-    top = open_water_top(images.mask) if config.horizon_weight > 0 else None
-    return {"horizon_top": top, "horizon_weight": config.horizon_weight, "camera": camera_prior(images, config)}
+    top = open_water_top(images.mask) if config.horizon_prior > 0 else None
+    return {"horizon_top": top, "horizon_weight": config.horizon_prior, "camera": camera_prior(images, config, exif_fov)}
 
 
-def camera_prior(images, config: FitConfig) -> CameraPrior | None:
+def camera_prior(images, config: FitSettings, exif_fov: float | None = None) -> CameraPrior | None:
     """The config's camera prior for the photo of ``images`` (None when its weight is 0)."""
     if config.camera_prior <= 0:
         return None
     h, w = images.mask.shape[:2]
-    return CameraPrior.for_photo(w, h, config.exif_fov, weight=config.camera_prior)
+    return CameraPrior.for_photo(w, h, exif_fov, weight=config.camera_prior)
 
 
-def final_view_energies(images, config: FitConfig, final: Energy | None, backbone) -> list[Energy]:
+def final_view_energies(images, config: FitSettings, final: Energy | None, backbone) -> list[Energy]:
     """The energies the final decision averages: ``final`` itself (when the views use the fit's
     grid) and the other views, the loop's times k T / n at the search's wave seed."""
     from ..render import RenderSettings
@@ -389,7 +320,7 @@ def final_view_energies(images, config: FitConfig, final: Energy | None, backbon
     if n == 1 and grid is None:
         return [final]
     period = RenderSettings().loop_seconds
-    v = energy_variant(config.final_variant or "full", grid if grid is not None else config.grid)
+    v = energy_variant(config.final_energy or "full", grid if grid is not None else config.grid)
     out = [] if grid is not None else [final]
     for k in range(0 if grid is not None else 1, n):
         out.append(Energy(images, v, backbone=backbone, detail=config.detail_weight, seed=SEARCH_SEED,
@@ -397,8 +328,8 @@ def final_view_energies(images, config: FitConfig, final: Energy | None, backbon
     return out
 
 
-def _refines(config: FitConfig) -> bool:
-    return bool(config.refine_variant) and config.refine_share > 0 and not config.optimizer.startswith("cuckoo")
+def _refines(config: FitSettings) -> bool:
+    return bool(config.refine) and config.refine_share > 0 and not config.optimizer.startswith("cuckoo")
 
 
 def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_iteration, on_best,
@@ -556,8 +487,8 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         search_seconds=search_time,
         history=ev.history,
         metric=(final or cheap).metric_name,
-        variant=config.variant,
-        final_variant=config.final_variant if not interrupted else None,
+        variant=config.energy,
+        final_variant=config.final_energy if not interrupted else None,
         terminated=ev.terminated,
         interrupted=interrupted,
         refine_energy=float(refined.best[0][0]) if refined is not None and refined.best else None,

@@ -10,6 +10,7 @@ continues from), fit.png and best.png, and the fit's summary in scene.json.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -22,103 +23,12 @@ from typing import Any
 
 from ..errors import InputError, Interrupted
 from ..params import Params
-from ..scene import FIT_BEST_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_STATE_FILE, Scene, as_scene
-from .energy import DETAIL_WEIGHT, FINE_SHARE
-from .search import DEFAULT_OPTIMIZER
+from ..io import newer
+from ..scene import (FIT_BEST_FILE, FIT_LOG_FILE, FIT_PLOT_FILE, FIT_STATE_FILE, MASK_FILE, REFLECTION_FILE, Scene,
+                     as_scene)
+from .settings import FitSettings
 
-__all__ = ["FitSettings", "FitOutput", "FitInterrupted", "fit_scene", "read_log", "scene_images"]
-
-
-@dataclass(frozen=True)
-class FitSettings:
-    """The search's settings (the defaults are `stillwave fit`'s)."""
-
-    optimizer: str = DEFAULT_OPTIMIZER
-    """search algorithm (stillwave.fit.optimizers.OPTIMIZERS; 'cuckoo' is the paper's)"""
-    budget_seconds: float = 60.0
-    """wall-clock budget, loading and final rescoring included"""
-    max_evals: int | None = None
-    """also stop after this many evaluations (with a fixed seed: a reproducible fit)"""
-    seed: int = 0
-    """seed of the search"""
-    resume: bool = False
-    """continue from the best of an earlier, interrupted fit (its fit_state.json)"""
-    energy: str = "cheap"
-    """energy variant of the search (stillwave.fit.energy.VARIANTS)"""
-    refine: str | None = "full-bf16"
-    """energy of the refinement that ends the search (None: no refinement)"""
-    refine_share: float = 0.3
-    """share of the search's time for the refinement"""
-    colors: str = "solve"
-    """'solve' the 15 colour numbers by least squares, or 'search' them like the paper"""
-    backbone: str = "auto"
-    """VGG16 weights for DISTS: 'auto', 'imagenet' or 'hed'"""
-    vgg16: str | None = None
-    """torchvision vgg16-397923af.pth to use (true DISTS)"""
-    ranges: str = "full"
-    """box the search explores for the camera (stillwave.fit.priors.SEARCH_RANGES: 'full' or 'authors')"""
-    horizon_prior: float = 0.0
-    """weight of the horizon prior for open water (stillwave.fit.priors; 0: off)"""
-    grid: int | None = None
-    """FFT grid of every energy of the fit (None: the energy variants' own, 128)"""
-    detail_weight: float = DETAIL_WEIGHT
-    """weight of the energy's detail term (stillwave.fit.energy.detail_term; 0: the paper's energy)"""
-    fine_share: float = FINE_SHARE
-    """share of the detail term measured where the water is shown (stillwave.fit.finedetail: small
-    windows of the water at the photo's resolution with the video's FFT grid); the rest on the
-    search's small crop (0: all of it, as before issue 13's seventh session)"""
-    camera_prior: float = 0.0
-    """weight of the soft camera prior (stillwave.fit.priors.CameraPrior; 0: off, the default;
-    CAMERA_PRIOR_WEIGHT = 0.05 is the weight measured in docs/FIT.md)"""
-    exif: bool = True
-    """centre the fov prior on the photo's EXIF 35-mm-equivalent focal length when it has one"""
-    final_views: int = 1
-    """views of the sea (times of the loop) the final decision averages (1: the search's alone)"""
-    final_grid: int | None = None
-    """FFT grid of the final decision's views (None: the fit's; 512: the video's)"""
-
-    def validate(self) -> None:
-        """InputError (named after the CLI's option) for a value the fit cannot use, so that the
-        command line and the API refuse the same values the same way, before any work."""
-        from .optimizers import OPTIMIZERS
-        from .priors import SEARCH_RANGES
-        from .variants import VARIANTS, check_grid
-
-        def number(name: str, v, lo: float = 0.0, *, strict: bool = False, hi: float | None = None) -> None:
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and (v > lo if strict else v >= lo)
-            if not ok or (hi is not None and v > hi):
-                bound = f"{'above' if strict else 'at least'} {lo:g}" + (f" and at most {hi:g}" if hi is not None else "")
-                raise InputError(f"--{name} must be a number {bound}, got {v!r}")
-
-        def choice(name: str, v, options) -> None:
-            if v not in options:
-                raise InputError(f"--{name} {v!r} is not one of {', '.join(sorted(options))}")
-
-        choice("optimizer", self.optimizer, OPTIMIZERS)
-        if self.budget_seconds is not None:
-            number("budget-seconds", self.budget_seconds, strict=True)
-        if self.max_evals is not None and not (isinstance(self.max_evals, int) and self.max_evals >= 1):
-            raise InputError(f"--max-evals must be an integer of at least 1 (leave it out for no limit), got {self.max_evals!r}")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
-            raise InputError(f"--seed must be an integer, got {self.seed!r}")
-        choice("energy", self.energy, VARIANTS)
-        if self.refine is not None:
-            choice("refine", self.refine, VARIANTS)
-        number("refine-share", self.refine_share, hi=0.9)
-        choice("colors", self.colors, ("solve", "search"))
-        choice("backbone", self.backbone, ("auto", "imagenet", "hed"))
-        if self.vgg16 is not None and not Path(self.vgg16).is_file():
-            raise InputError(f"--vgg16: no such file {self.vgg16}")
-        choice("ranges", self.ranges, SEARCH_RANGES)
-        number("horizon-prior", self.horizon_prior)
-        number("detail-weight", self.detail_weight)
-        number("fine-share", self.fine_share, hi=1.0)
-        number("camera-prior", self.camera_prior)
-        if not (isinstance(self.final_views, int) and 1 <= self.final_views <= 16):
-            raise InputError(f"--final-views must be an integer from 1 to 16, got {self.final_views!r}")
-        for name, g in (("grid", self.grid), ("final-grid", self.final_grid)):
-            if g is not None:
-                check_grid(g, f"--{name}")
+__all__ = ["FitSettings", "FitOutput", "FitInterrupted", "fit_scene", "fit_is_current", "read_log", "scene_images"]
 
 
 @dataclass(frozen=True)
@@ -233,7 +143,7 @@ def _sigterm(signum, frame):  # pragma: no cover - exercised by the kill test in
 
 #: Seconds kept from the budget for what follows the search: fit.png (matplotlib), best.png (a full
 #: render), scene.json and the interpreter's exit took 3.3-3.7 s after 60-s fits on this 2-core
-#: machine (bench: docs/FIT.md, fourth session); at most FINISH_SHARE of the budget.
+#: machine (bench/fit.py; docs/FIT.md); at most FINISH_SHARE of the budget.
 FINISH_SECONDS = 4.5
 FINISH_SHARE = 0.1
 
@@ -253,6 +163,11 @@ def process_age() -> float:
     return age if 0.0 <= age < 86400.0 else 0.0
 
 
+def fit_is_current(scene: Scene) -> bool:
+    """Whether the scene has a finished fit newer than its mask and reflection texture."""
+    return scene.fit_done() and newer(scene.file(FIT_BEST_FILE), scene.file(MASK_FILE), scene.file(REFLECTION_FILE))
+
+
 def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), *, progress: bool = False,
               t_start: float | None = None) -> FitOutput:
     """Search the scene's render parameters and write them (and the fit's files) into it.
@@ -264,10 +179,9 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     from ..io import atomic_write_text
     from .dists import load_backbone
     from .report import save_best_png, save_fit_png
-    from .search import FitConfig, camera_prior, estimate_params, make_energy
+    from .search import camera_prior, estimate_params, make_energy
 
     t_start = time.perf_counter() if t_start is None else float(t_start)
-    settings.validate()
     scene = as_scene(scene)
     images = scene_images(scene)
     root = scene.root
@@ -287,16 +201,11 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     budget = settings.budget_seconds
     if budget is not None:  # what comes after the search (fit.png, best.png, scene.json, exit) is in the budget too
         budget = budget - min(FINISH_SECONDS, FINISH_SHARE * budget)
-    config = FitConfig(optimizer=optimizer, budget_seconds=budget, max_evals=settings.max_evals,
-                       seed=settings.seed + (evals0 if settings.resume else 0), variant=settings.energy,
-                       colors=settings.colors, refine_variant=settings.refine, refine_share=settings.refine_share,
-                       ranges=settings.ranges, horizon_weight=settings.horizon_prior, grid=settings.grid,
-                       detail_weight=settings.detail_weight, fine_share=settings.fine_share,
-                       camera_prior=settings.camera_prior,
-                       exif_fov=photo_exif_fov(scene) if settings.exif and settings.camera_prior > 0 else None,
-                       final_views=settings.final_views, final_grid=settings.final_grid)
+    config = dataclasses.replace(settings, budget_seconds=budget,
+                                 seed=settings.seed + (evals0 if settings.resume else 0))
+    exif_fov = photo_exif_fov(scene) if settings.exif and settings.camera_prior > 0 else None
     backbone = load_backbone(settings.backbone, vgg16_path=settings.vgg16)
-    cheap = make_energy(images, config.variant, config, backbone)
+    cheap = make_energy(images, config.energy, config, backbone)
     full = make_energy(images, "full", config, backbone)
     log = _Log(scene.file(FIT_LOG_FILE), append=settings.resume)
     bar = None
@@ -305,7 +214,7 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
 
         bar = tqdm(total=settings.budget_seconds, unit="s", file=sys.stderr, dynamic_ncols=True,
                    bar_format="{desc} {bar} {n:.0f}/{total:.0f} s{postfix}", desc=f"fit ({optimizer})")
-    best_now: dict = {"params": start, "energy": math.inf, "evals": evals0, "seconds": secs0, "variant": config.variant}
+    best_now: dict = {"params": start, "energy": math.inf, "evals": evals0, "seconds": secs0, "variant": config.energy}
     last_save = [0.0]
 
     def save_state(final: bool = False) -> None:
@@ -322,7 +231,7 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
             save_state()
 
     def on_iteration(lg) -> None:
-        variant = lg.extra.get("energy", config.variant)
+        variant = lg.extra.get("energy", config.energy)
         if variant != best_now["variant"]:  # the refinement began: its energies are on another scale
             best_now.update(variant=variant, energy=math.inf)
         best_now.update(evals=lg.evals, seconds=lg.seconds)
@@ -338,7 +247,7 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
     scene.clear_fit()  # until this fit finishes, the scene has no finished fit (an interrupted one is not)
     try:
         res = estimate_params(images, config, start=start, backbone=backbone, on_iteration=on_iteration,
-                              on_best=on_best, evals_offset=evals0, seconds_offset=secs0, energies=(cheap, full),
+                              on_best=on_best, exif_fov=exif_fov, evals_offset=evals0, seconds_offset=secs0, energies=(cheap, full),
                               t_start=t_start)
     except KeyboardInterrupt:  # outside the search's own handling (its set-up, the final decision)
         res = None
@@ -353,17 +262,17 @@ def fit_scene(scene: Scene | str | Path, settings: FitSettings = FitSettings(), 
             save_state()
         raise FitInterrupted(root, best_now["energy"], best_now["variant"])
     best_now.update(params=res.params, energy=res.energy, evals=res.evals, seconds=res.seconds,
-                    variant=res.final_variant or config.variant)
+                    variant=res.final_variant or config.energy)
     save_state(final=True)
-    cam = camera_prior(images, config)
+    cam = camera_prior(images, config, exif_fov)
     history = read_log(scene.file(FIT_LOG_FILE))
-    save_fit_png(scene.file(FIT_PLOT_FILE), history, title=f"{optimizer}, energy {config.variant}")
+    save_fit_png(scene.file(FIT_PLOT_FILE), history, title=f"{optimizer}, energy {config.energy}")
     save_best_png(scene.file(FIT_BEST_FILE), full, res.params)
     scene.set_fit({
         "optimizer": optimizer,
         "energy": res.energy, "dists": res.dists, "hist": res.hist, "energy_variant": res.final_variant,
-        "search_energy": res.search_energy, "search_variant": config.variant,
-        "refine_energy": res.refine_energy, "refine_variant": config.refine_variant if res.refine_evals else None,
+        "search_energy": res.search_energy, "search_variant": config.energy,
+        "refine_energy": res.refine_energy, "refine_variant": config.refine if res.refine_evals else None,
         "refine_evals": res.refine_evals,
         "metric": res.metric, "backbone": backbone.name,
         "evals": res.evals, "seconds": round(res.seconds, 2), "seed": settings.seed, "colors": settings.colors,

@@ -11,12 +11,12 @@ from ..errors import InputError
 __all__ = ["DETAIL_WEIGHT", "FINE_SHARE", "EnergyVariant", "VARIANTS", "check_grid", "energy_variant"]
 
 #: mu: weight of the detail term (see detail_term; 0 switches it off). Chosen on fixed candidates
-#: of the authors' demo scenes against the realism judge (docs/FIT.md, issue 13).
+#: of the authors' demo scenes against the realism judge (docs/FIT.md).
 DETAIL_WEIGHT = 0.3
 #: The share of the detail term the fit measures where the water is shown (fit.finedetail: windows of
 #: the water at the photo's resolution, the video's FFT grid) instead of on the search's crop; 0 gives
-#: the crop's term alone (before issue 13's seventh session). Chosen on the authors' demo scenes with
-#: two seeds and three photos (docs/FIT.md, seventh session).
+#: the crop's term alone. Chosen on the authors' demo scenes with two seeds and three photos
+#: (docs/FIT.md).
 FINE_SHARE = 1.0
 
 @dataclass(frozen=True)
@@ -38,12 +38,9 @@ class EnergyVariant:
 VARIANTS: dict[str, EnergyVariant] = {
     "full": EnergyVariant("full", 256, 128, 5, None),
     "cheap": EnergyVariant("cheap", 128, 128, 5, 64, precision="auto"),
-    "cheap-fp32": EnergyVariant("cheap-fp32", 128, 128, 5, 64),
-    "cheap128": EnergyVariant("cheap128", 128, 128, 3, 128, precision="auto"),
     "tiny": EnergyVariant("tiny", 64, 128, 5, 64, march_steps=16, precision="auto"),
     "full256": EnergyVariant("full256", 256, 256, 5, None),
     "full-bf16": EnergyVariant("full-bf16", 256, 128, 5, None, precision="auto"),
-    "mid": EnergyVariant("mid", 128, 128, 5, 128, precision="auto"),
 }
 
 

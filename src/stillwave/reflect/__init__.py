@@ -14,11 +14,10 @@ from .._lazy import lazy_exports
 
 _EXPORTS = {
     "reflect_scene": ".stage",
-    "ReflectSettings": ".stage",
+    "ReflectSettings": ".settings",
     "ReflectOutput": ".stage",
     "load_net": ".build",
     "predict_reflection": ".infer",
-    "InferSettings": ".infer",
     "NetConfig": ".net",
     "ReflectionUNet": ".net",
     "masked_l1": ".net",

@@ -1,10 +1,9 @@
 """Building the reflection network and loading its weights (sha256-checked safetensors).
 
-The weights the program uses by default live in ``stillwave/weights/reflect_unet_colour.safetensors``
-(the colour-normalised network, docs/REFLECT.md); the plain sRGB network it replaced as the
-default (2026-12-22) is ``reflect_unet.safetensors`` (``PLAIN_WEIGHTS``, ``--weights``). Each has a
-JSON beside it (sha256, size, network widths, and the command and commit that trained them).
-Nothing is ever downloaded; a user may point to other weights with ``--weights``.
+The shipped weights live in ``stillwave/weights/reflect_unet_colour.safetensors`` (the
+colour-normalised network, docs/REFLECT.md), with a JSON beside them (sha256, size, network
+widths, and the command and commit that trained them). Nothing is ever downloaded; a user may
+point to other weights with ``--weights``.
 """
 
 from __future__ import annotations
@@ -17,15 +16,12 @@ from ..errors import InputError
 from ..provenance import sha256_file
 from .net import NetConfig, ReflectionUNet
 
-__all__ = ["WEIGHTS_DIR", "DEFAULT_WEIGHTS", "PLAIN_WEIGHTS", "build_net", "load_net", "save_weights", "sha256_file"]
+__all__ = ["WEIGHTS_DIR", "DEFAULT_WEIGHTS", "build_net", "load_net", "save_weights", "sha256_file"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
-#: The colour-normalised network: on the authors' five scenes its automatic pipeline's tone is
-#: closer to the reference (lowpass delta -0.132 -> +0.047) and its worst texture l1_gain ratio
-#: 1.94 -> 0.98 (docs/REFLECT.md, "Which weights are the default").
+#: The shipped weights: the colour-normalised network (``NetConfig.norm_ref`` > 0), which sees
+#: the photo divided by its water's mean colour and gives the texture back in the photo's colours.
 DEFAULT_WEIGHTS = WEIGHTS_DIR / "reflect_unet_colour.safetensors"
-#: The plain sRGB network, the default until 2026-12-22.
-PLAIN_WEIGHTS = WEIGHTS_DIR / "reflect_unet.safetensors"
 
 
 def build_net(cfg: NetConfig | None = None) -> ReflectionUNet:

@@ -19,14 +19,14 @@ import torch
 
 from .. import tiling
 from ..errors import NoWaterError
-from ..masks import WATER_THRESHOLD
+from ..masks import is_water
 from .net import ReflectionUNet, fuse_batchnorm, water_mean
-from .settings import OVERLAP, PATCH, InferSettings  # noqa: F401 (re-exported)
+from .settings import OVERLAP, PATCH, ReflectSettings  # noqa: F401 (re-exported)
 
 __all__ = [
     "PATCH",
     "OVERLAP",
-    "InferSettings",
+    "ReflectSettings",
     "patch_origins",
     "gaussian_window",
     "stitch_patches",
@@ -227,14 +227,14 @@ def mix_photo(tex: np.ndarray, photo: np.ndarray, weight: np.ndarray, water: np.
 
 
 def revive_dim_channels(tex: np.ndarray, water: np.ndarray, threshold: float) -> np.ndarray:
-    """A texture whose dim channels carry the luminance's structure (issue 14).
+    """A texture whose dim channels carry the luminance's structure.
 
     Water absorbs red first: in a deep blue lake the photo's red channel inside the water is
     nearly black, so the texture's red there is a few levels of noise (a per-channel gain, as
     realism_judge's, shows it as pink and cyan blotches), while what the water reflects (snow,
-    sky, rock) has structure in every channel. Off by default (InferSettings.dim_channel): it
+    sky, rock) has structure in every channel. Off by default (ReflectSettings.dim_channel): it
     brings such a texture closer to the paper authors' pale one, but rendered, the water comes
-    out paler than the photo's (docs/REFLECT.md, eleventh session). Each channel c keeps its mean over
+    out paler than the photo's (docs/REFLECT.md). Each channel c keeps its mean over
     ``water``; its structure (value / mean) becomes (1 - w) x its own + w x the luminance's (the
     mean of the three channels, / its mean), w = max(0, 1 - r / threshold), r = its mean / the
     brightest channel's mean. Channels with r >= threshold are unchanged; threshold 0 = off.
@@ -257,7 +257,7 @@ def revive_dim_channels(tex: np.ndarray, water: np.ndarray, threshold: float) ->
     return out.astype(np.float32)
 
 
-def after_stitch(tex: np.ndarray, photo: np.ndarray, weight: np.ndarray, water: np.ndarray, s: InferSettings,
+def after_stitch(tex: np.ndarray, photo: np.ndarray, weight: np.ndarray, water: np.ndarray, s: ReflectSettings,
                  blur: float | None = None) -> np.ndarray:
     """The stitched network texture's last steps before `headroom`: the photo's share
     (:func:`mix_photo`, ``blur`` instead of ``s.photo_blur`` when given) and the dim channels
@@ -278,7 +278,7 @@ def predict_reflection(
     photo: np.ndarray,
     mask: np.ndarray,
     net: torch.nn.Module | Callable[[np.ndarray], np.ndarray],
-    settings: InferSettings | None = None,
+    settings: ReflectSettings | None = None,
 ) -> np.ndarray:
     """The reflection texture of a photo.
 
@@ -287,18 +287,18 @@ def predict_reflection(
     Memory is bounded by a few copies of the photo at full resolution plus the working-size
     arrays; patches go through the network ``settings.batch`` at a time.
     """
-    s = settings or InferSettings()
+    s = settings or ReflectSettings()
     if photo.ndim != 3 or photo.shape[2] != 3 or photo.dtype != np.uint8:
         raise ValueError(f"predict_reflection: photo must be (H, W, 3) uint8, got {photo.shape} {photo.dtype}")
     if mask.shape != photo.shape[:2] or mask.dtype != np.uint8:
         raise ValueError(f"predict_reflection: mask must be {photo.shape[:2]} uint8, got {mask.shape} {mask.dtype}")
-    if not (mask >= WATER_THRESHOLD).any():
+    if not is_water(mask).any():
         raise NoWaterError("the water mask is empty: there is no water to take a reflection from")
     norm_ref = float(getattr(net.cfg, "norm_ref", 0.0)) if isinstance(net, ReflectionUNet) else 0.0
     unet = isinstance(net, ReflectionUNet)
     if unet:
         net = fuse_batchnorm(net)
-    # A ReflectionUNet's output is not clamped at 1: headroom() below makes it storable (issue 14).
+    # A ReflectionUNet's output is not clamped at 1: headroom() below makes it storable.
     predict = _torch_predictor(net, None if unet else 1.0) if isinstance(net, torch.nn.Module) else net
     h, w = mask.shape
     scale = 1.0 if not s.work_size or max(h, w) <= s.work_size else s.work_size / max(h, w)
@@ -310,16 +310,15 @@ def predict_reflection(
         p_small, m_small = photo, mask
     m_f = m_small.astype(np.float32) / 255.0
     x = p_small.astype(np.float32) / 255.0 * m_f[..., None]
-    water = m_small >= WATER_THRESHOLD
+    water = is_water(m_small)
     if not water.any():  # a sliver of water vanished in the downscale: keep its strongest pixel
         water = m_small == m_small.max()
-    level = norm_ref if norm_ref > 0 else (s.balance if unet else 0.0)
-    if level > 0:  # colour-normalised input: divide by the water's mean colour, predict, undo
+    if norm_ref > 0:  # colour-normalised input: divide by the water's mean colour, predict, undo
         mu = water_mean(x, water.astype(np.float32))
-        x *= level / mu
+        x *= norm_ref / mu
     tex, wsum = stitch_patches(x, water, predict, overlap=s.overlap, sigma=s.sigma, batch=s.batch)
-    if level > 0:
-        tex = tex * (mu / level)
+    if norm_ref > 0:
+        tex = tex * (mu / norm_ref)
     tex = after_stitch(tex, p_small, m_f, water & (wsum > 0), s)
     if unet:
         tex = headroom(tex, water & (wsum > 0))

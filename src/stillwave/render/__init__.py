@@ -19,6 +19,7 @@ _EXPORTS = {
     "VideoSettings": ".output",
     "StillSettings": ".output",
     "RenderOutput": ".output",
+    "video_is_current": ".output",
     "SceneImages": ".frames",
     "RenderSettings": ".frames",
     "Components": ".frames",

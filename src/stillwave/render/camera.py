@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from ..masks import WATER_THRESHOLD
+from ..masks import is_water
 from ..params import Params
 from .layout import (
     CAM_ASPECT, CAM_FX, CAM_HEIGHT, CAM_RX, CAM_SCALE_U, CAM_SCALE_V, CAM_SIZE, CAM_TAN_HALF, CAM_UX,
@@ -111,13 +111,13 @@ NO_BOUNDARY_LIMIT = 2.0
 
 
 @nb.njit(cache=True, parallel=True)
-def _boundary_map(mask, thresh, out):
-    h, w = mask.shape
+def _boundary_map(wet, out):
+    h, w = wet.shape
     for x in nb.prange(w):
         cur = 9.0  # NO_BOUNDARY
         # walk up from the bottom row
         for y in range(h - 1, -1, -1):
-            if mask[y, x] >= thresh:
+            if wet[y, x]:
                 out[y, x] = 9.0
                 # if the pixel above is non-water, the water/land edge is this pixel's top edge
                 cur = 1.0 - 2.0 * (y / h)
@@ -126,7 +126,7 @@ def _boundary_map(mask, thresh, out):
     return out
 
 
-def boundary_map(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.ndarray:
+def boundary_map(mask: np.ndarray) -> np.ndarray:
     """(H, W) float32: for each non-water pixel, the NDC y of the water boundary below it in its
     column (the footing of the vertical wall proxy it belongs to); NO_BOUNDARY where there is no
     water below it, and for water pixels. Camera-independent: the footing's world position is
@@ -135,15 +135,15 @@ def boundary_map(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.ndarr
     if mask.ndim != 2 or mask.dtype != np.uint8:
         raise ValueError(f"mask must be (H, W) uint8, got {mask.shape} {mask.dtype}")
     out = np.empty(mask.shape, dtype=np.float32)
-    return _boundary_map(mask, threshold, out)
+    return _boundary_map(is_water(mask), out)
 
 
-def water_distance(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.ndarray:
+def water_distance(mask: np.ndarray) -> np.ndarray:
     """(H, W) float32 Euclidean distance (pixels) from each water pixel to the nearest non-water
     pixel; 0 on non-water. A frame with no non-water pixel gets a distance beyond its diagonal."""
     import cv2
 
-    water = (mask >= threshold).astype(np.uint8)
+    water = is_water(mask).astype(np.uint8)
     if water.all():
         return np.full(mask.shape, float(np.hypot(*mask.shape)) + 2.0, dtype=np.float32)
     return cv2.distanceTransform(water, cv2.DIST_L2, cv2.DIST_MASK_PRECISE).astype(np.float32)
@@ -153,15 +153,15 @@ def water_distance(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.nda
 MARCH_OFFSET = 16.0
 
 
-def march_map(mask: np.ndarray, threshold: int = WATER_THRESHOLD) -> np.ndarray:
+def march_map(mask: np.ndarray) -> np.ndarray:
     """(H, W) float32: what the reflection march reads, one load per step.
 
-    Water pixels (mask >= threshold): their water_distance (> 0, for skipping open water);
+    Water pixels (masks.is_water): their water_distance (> 0, for skipping open water);
     non-water pixels: -(MARCH_OFFSET + boundary_map) (< 0: the wall footing below them, or
     NO_BOUNDARY)."""
-    b = boundary_map(mask, threshold)
-    d = water_distance(mask, threshold)
-    return np.where(mask >= threshold, d, -(MARCH_OFFSET + b)).astype(np.float32)
+    b = boundary_map(mask)
+    d = water_distance(mask)
+    return np.where(is_water(mask), d, -(MARCH_OFFSET + b)).astype(np.float32)
 
 
 @nb.njit(cache=True)

@@ -17,7 +17,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..masks import WATER_THRESHOLD
+from ..masks import is_water
 from ..params import Params
 from .camera import Camera, march_map, wall_footings
 from .balls import Ball, balls_array, check_balls_on_water
@@ -415,7 +415,7 @@ def shade_batch(comps: np.ndarray, params_list: Sequence[Params]) -> np.ndarray:
 
 
 def water_coverage(images: SceneImages, params: Params, window: Sequence[float] = FULL_WINDOW) -> float:
-    """Fraction of the window's water pixels (mask >= WATER_THRESHOLD) that this camera shows as water.
+    """Fraction of the window's water pixels (masks.is_water) that this camera shows as water.
 
     A pixel whose ray points above the horizon (or meets the water beyond MAX_DISTANCE) keeps the
     photo; a search must not mistake that for a good match, so it penalises coverage below 1."""
@@ -426,7 +426,7 @@ def water_coverage(images: SceneImages, params: Params, window: Sequence[float] 
     x0, y0, x1, y1 = _window(window)
     r0, r1 = int(np.floor(y0 * hgt)), max(int(np.ceil(y1 * hgt)), int(np.floor(y0 * hgt)) + 1)
     c0, c1 = int(np.floor(x0 * wid)), max(int(np.ceil(x1 * wid)), int(np.floor(x0 * wid)) + 1)
-    per_row = (images.mask[r0:r1, c0:c1] >= WATER_THRESHOLD).sum(axis=1)
+    per_row = is_water(images.mask[r0:r1, c0:c1]).sum(axis=1)
     total = per_row.sum()
     if total == 0:
         return 1.0

@@ -117,6 +117,14 @@ def _pack_cell(hr, hi, kx, kz, ikx, ikz, iz, ix, mz, mx, mirror, out):
 
 
 @nb.njit(cache=True, inline="always")
+def _phase(m, omega0, t, cos_t, sin_t):
+    """(cos, sin) of m * omega0 * t: from the per-frame table where m is in it."""
+    if m < cos_t.shape[0]:
+        return cos_t[m], sin_t[m]
+    return math.cos(m * omega0 * t), math.sin(m * omega0 * t)
+
+
+@nb.njit(cache=True, inline="always")
 def _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos_t, sin_t, iz, ix, mirror, out):
     """The packed spectra at (iz, ix); with ``mirror`` also at the cell of -k.
 
@@ -133,12 +141,7 @@ def _spectrum_cell(xi, grid, dk, wx, wz, sid, omega0, t, amp, spread, scale, cos
     mx = (grid - ix) % grid
     # omega = m * omega0 with a small integer m: the phase comes from a per-frame table
     m = int(quantised_omega(k, sid, omega0) / omega0 + 0.5)
-    if m < cos_t.shape[0]:
-        c = cos_t[m]
-        sn = sin_t[m]
-    else:
-        c = math.cos(m * omega0 * t)
-        sn = math.sin(m * omega0 * t)
+    c, sn = _phase(m, omega0, t, cos_t, sin_t)
     # h(k, t) = h0(k) e^{iwt} + conj(h0(-k)) e^{-iwt}, h0 = am * (xi_r + i xi_i)
     xr = xi[iz, ix, 0]
     xim = xi[iz, ix, 1]
@@ -270,13 +273,7 @@ def _spectrum_at_time(grid, omega0, t, kind, mq, st, out):
                 for f in range(4):
                     out[f, iz, ix] = 0.0
                 continue
-            m = mq[iz, ix]
-            if m < nph:
-                c = cos_t[m]
-                sn = sin_t[m]
-            else:
-                c = math.cos(m * omega0 * t)
-                sn = math.sin(m * omega0 * t)
+            c, sn = _phase(mq[iz, ix], omega0, t, cos_t, sin_t)
             am = st[iz, ix, 0]
             hr = am * (st[iz, ix, 1] * c - st[iz, ix, 2] * sn)
             hi = am * (st[iz, ix, 3] * sn + st[iz, ix, 4] * c)

@@ -17,65 +17,18 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import InputError
+from ..io import newer
 from ..params import Params
 from ..scene import Scene, as_scene
-from . import RenderSettings, SceneImages, render_frame
+from . import SceneImages, render_frame
 from .balls import Ball, check_balls_on_water
 from .camera import Camera
+from .settings import StillSettings, VideoSettings
 from .video import (STILL_FORMATS, VIDEO_FORMATS, check_rate, default_size, fit_window, images_for_output, iter_loop_frames,
                     loop_times, write_still, write_video)
 
-__all__ = ["VideoSettings", "StillSettings", "RenderOutput", "render_video", "render_still", "scene_images",
+__all__ = ["VideoSettings", "StillSettings", "RenderOutput", "render_video", "render_still", "video_is_current", "scene_images",
            "scene_params"]
-
-_R = RenderSettings()
-
-
-@dataclass(frozen=True)
-class _Renderer:
-    size: tuple[int, int] | None = None
-    """(width, height) of the output (default: the photo's, longest side at most 1920); another
-    aspect is centre-cropped"""
-    seconds: float = 8.0
-    """loop length T in seconds (a still is a frame of that loop)"""
-    index: int = 0
-    """which parameter set of a time-lapse scene to render when no params are given"""
-    grid: int = _R.grid
-    """FFT grid per side, a power of two"""
-    spectrum: str = _R.spectrum
-    """'elfouhaily' (the authors' demo) or 'phillips'"""
-    seed: int = _R.seed
-    """seed of the wave phases"""
-    march_steps: int = _R.march_steps
-    """screen-space steps of the reflection march"""
-    fresnel: str = _R.fresnel
-    """'dielectric' (exact, n = 1.333) or 'schlick'"""
-    balls: tuple[Ball, ...] | None = None
-    """beach balls on the water (render.balls.Ball); None: the scene's (scene.json), () none"""
-
-    def render_settings(self) -> RenderSettings:
-        try:
-            return RenderSettings(grid=self.grid, spectrum=self.spectrum, seed=self.seed, loop_seconds=self.seconds,
-                                  march_steps=self.march_steps, fresnel=self.fresnel)
-        except ValueError as e:
-            raise InputError(str(e)) from None
-
-
-@dataclass(frozen=True)
-class VideoSettings(_Renderer):
-    """A seamless loop: ``seconds`` at ``fps``; the frame after the last is the first again."""
-
-    fps: float = 30.0
-    """frames per second"""
-
-
-@dataclass(frozen=True)
-class StillSettings(_Renderer):
-    """One frame of the loop, at ``time`` seconds."""
-
-    time: float = 0.0
-    """time of the still in seconds"""
-
 
 @dataclass(frozen=True)
 class RenderOutput:
@@ -151,6 +104,25 @@ def _prepare(scene, out, settings, allowed, params, notify):
     if balls:
         check_balls_on_water(balls, images.mask, Camera.from_params(params, images.aspect))
     return out, params, size, rs, images, balls
+
+
+def video_is_current(path: str | Path, n_frames: int, size: tuple[int, int] | None, *inputs: Path) -> bool:
+    """Whether ``path`` is a complete loop newer than ``inputs``: it opens and has ``n_frames``
+    frames of ``size``."""
+    path = Path(path)
+    if not newer(path, *inputs) or path.stat().st_size == 0:
+        return False
+    try:
+        import imageio_ffmpeg
+
+        gen = imageio_ffmpeg.read_frames(str(path))
+        meta = gen.__next__()
+        n = sum(1 for _ in gen)
+        if size is not None and tuple(meta["size"]) != tuple(size):
+            return False
+        return n == n_frames
+    except Exception:
+        return False
 
 
 def render_still(scene: Scene | str | Path, out: str | Path, settings: StillSettings = StillSettings(), *,

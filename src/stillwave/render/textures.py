@@ -10,18 +10,18 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from ..masks import WATER_THRESHOLD
+from ..masks import is_water
 
 
 @nb.njit(cache=True, parallel=True)
-def _mirror(photo, mask, out):
-    h, w = mask.shape
+def _mirror(photo, wet, out):
+    h, w = wet.shape
     for x in nb.prange(w):
         # the boundary: walking up from the bottom, the top of the first water run
         y = h - 1
-        while y >= 0 and mask[y, x] < WATER_THRESHOLD:
+        while y >= 0 and not wet[y, x]:
             y -= 1
-        while y >= 0 and mask[y, x] >= WATER_THRESHOLD:
+        while y >= 0 and wet[y, x]:
             y -= 1
         b = y + 1  # first water row from the top of that run
         for yy in range(h):
@@ -41,4 +41,4 @@ def mirror_texture(photo: np.ndarray, mask: np.ndarray) -> np.ndarray:
     if photo.shape[:2] != mask.shape:
         raise ValueError("photo and mask sizes differ")
     out = np.empty_like(photo)
-    return _mirror(photo, mask, out)
+    return _mirror(photo, is_water(mask), out)

@@ -18,6 +18,7 @@ from ..errors import InputError
 from ..io import atomic_path, save_png
 from ..params import Params
 from . import RenderSettings, SceneImages, render_frame
+from .settings import check_rate
 
 VIDEO_FORMATS = (".mp4", ".webm", ".gif", ".webp")
 STILL_FORMATS = (".png",)
@@ -42,29 +43,6 @@ def default_size(photo_size: tuple[int, int], longest: int = 1920) -> tuple[int,
     w, h = photo_size
     s = min(1.0, longest / max(w, h))
     return max(2, int(round(w * s / 2)) * 2), max(2, int(round(h * s / 2)) * 2)
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise InputError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
-    if not (16 <= w <= 16384 and 16 <= h <= 16384):
-        raise InputError(f"--size {text!r}: each side must be between 16 and 16384 pixels")
-    return w, h
-
-
-#: Highest frame rate a loop may have: what displays show (120 Hz); more only multiplies the frames.
-MAX_FPS = 120.0
-
-
-def check_rate(seconds: float, fps: float, seconds_flag: str = "--seconds") -> None:
-    """InputError unless ``seconds`` and ``fps`` are positive numbers and ``fps`` <= MAX_FPS."""
-    if not (seconds > 0 and fps > 0):  # also False for NaN
-        raise InputError(f"{seconds_flag} and --fps must be positive")
-    if not fps <= MAX_FPS:
-        raise InputError(f"--fps {fps:g}: at most {MAX_FPS:g} frames per second (no display shows more; "
-                         f"{fps:g} fps for {seconds:g} s would be {fps * seconds:.0f} frames to render)")
 
 
 def output_resolution(photo_size: tuple[int, int], size: tuple[int, int], window: Sequence[float]) -> tuple[int, int] | None:
@@ -103,7 +81,7 @@ def parallel_frames(render: Callable[[int], np.ndarray], n: int, workers: int | 
 
     A frame's kernels are a dozen short parallel regions; while the video encoder (another
     process) takes CPU too, a region waits for its slowest thread, and the renderer's two
-    threads used 35 % more CPU per frame than one thread (docs/TIMELAPSE.md, 2026-12-16 H16).
+    threads use about 35 % more CPU per frame than one thread (docs/TIMELAPSE.md).
     Frames side by side need no such waiting. The kernels release the GIL (nogil). Frame 0 is
     rendered first in this thread, with numba's own threads (it loads the kernels and starts
     numba's threading layer); with one thread, n < 3 or numba's 'workqueue' layer (not safe for

@@ -12,11 +12,10 @@ from .._lazy import lazy_exports
 
 _EXPORTS = {
     "segment_scene": ".stage",
-    "SegmentSettings": ".stage",
+    "SegmentSettings": ".settings",
     "SegmentOutput": ".stage",
     "contact_sheet": ".stage",
     "segment_water": ".infer",
-    "PatchSettings": ".infer",
     "SegmentResult": ".infer",
     "build_water": ".build",
 }

@@ -14,13 +14,12 @@ import torch
 from ..errors import InputError
 from ..provenance import sha256_file as _sha256
 from .mosaic import MosaicWaterNet
-from .net import WaterNet
 
 __all__ = ["WEIGHTS_DIR", "WATER_WEIGHTS", "build_water", "build_random_water", "BUILDERS",
            "load_water_state", "save_water_weights", "water_net_for", "ARCHITECTURES"]
 
 #: The water networks a weights file can hold, by the prefix of its parameter names.
-ARCHITECTURES = {"deeplab.": WaterNet, "mosaic.": MosaicWaterNet}
+ARCHITECTURES = {"mosaic.": MosaicWaterNet}
 
 
 def water_net_for(sd: dict, source="weights"):
@@ -37,8 +36,8 @@ WATER_WEIGHTS = WEIGHTS_DIR / "segment_water.safetensors"
 WATER_RECORD = WEIGHTS_DIR / "segment_water.json"
 
 
-def build_random_water(seed: int = 0, arch: str = "deeplab"):
-    """Random initialisation, deterministic in `seed` (tests); arch "deeplab" or "mosaic"."""
+def build_random_water(seed: int = 0, arch: str = "mosaic"):
+    """Random initialisation, deterministic in `seed` (tests); arch: one of ARCHITECTURES."""
     g = torch.Generator().manual_seed(seed)
     net = ARCHITECTURES[arch.rstrip(".") + "."]()
     with torch.no_grad():
@@ -65,7 +64,7 @@ def load_water_state(path: str | Path, *, sha256: str | None = None) -> dict[str
 
 def build_water(weights: str | Path | None = None):
     """The shipped water model (default) or a user's own safetensors file of one of the
-    ARCHITECTURES (WaterNet on the DeepLab, MosaicWaterNet on MOSAIC), told by its names."""
+    ARCHITECTURES (MosaicWaterNet), told by its names."""
     if weights is None:
         if not WATER_WEIGHTS.is_file() or not WATER_RECORD.is_file():
             raise InputError(f"the shipped segmentation weights are missing ({WATER_WEIGHTS}); reinstall stillwave or pass --mask")

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["Hints", "parse_point", "load_scribble", "refine_mask", "refine_scene_mask", "hint_maps", "photo_size"]
+__all__ = ["Hints", "parse_point", "load_scribble", "refine_mask", "hint_maps", "photo_size"]
 
 #: Working resolution of the refinement (longest edge, px).
 WORK_EDGE = 768
@@ -207,7 +207,7 @@ def refine_mask(photo: np.ndarray, mask: np.ndarray, hints: Hints, *, work_edge:
     the click said."""
     import cv2
 
-    from .infer import guided_upscale
+    from .guided import guided_upscale
 
     H, W = mask.shape
     if photo.shape[:2] != (H, W):
@@ -242,31 +242,3 @@ def refine_mask(photo: np.ndarray, mask: np.ndarray, hints: Hints, *, work_edge:
         for x, y in pts:
             out[y, x] = v
     return out
-
-
-def refine_scene_mask(scene, photo: np.ndarray, hints: Hints, *, sheet: bool = True, write_sheet=None, say=None):
-    """segment_scene's path for hints on a scene that has a mask: that mask refined around the
-    hints, written back (mask.png, the contact sheet, provenance). -> stage.SegmentOutput."""
-    import time
-
-    from ..masks import check_water, water_fraction
-    from ..scene import MASK_FILE
-    from .stage import SegmentOutput
-
-    t0 = time.perf_counter()
-    before = scene.mask()
-    prev = scene.meta.get("provenance", {}).get("mask", {}).get("source", "")
-    out = refine_mask(photo, before, hints)
-    check_water(out, what="the mask refined by your hints",
-                hint="the hints took away (almost) all the water; nothing was changed")
-    source = prev if prev.startswith("hints") else (f"hints on {prev}" if prev else "hints")
-    sheet_path = write_sheet(scene, photo, out) if (sheet and write_sheet) else None
-    scene.set_mask(out, source=source)
-    changed = int(np.count_nonzero(out != before))
-    scene.record("segment", hints=hints.record(), refined=True, changed_pixels=changed,
-                 seconds=round(time.perf_counter() - t0, 2), water_fraction=round(water_fraction(out), 4))
-    scene.save()
-    if say:
-        say(f"hints: {changed} pixels changed; water {water_fraction(before) * 100:.1f}% -> "
-            f"{water_fraction(out) * 100:.1f}% of the photo; wrote {scene.file(MASK_FILE)}")
-    return SegmentOutput(scene.file(MASK_FILE), sheet_path, water_fraction(out), time.perf_counter() - t0, source)

@@ -19,54 +19,18 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from ..masks import water_fraction
+from ..masks import is_water, water_fraction
 from ..tiling import patch_origins
+from .guided import guided_upscale, sharpen
+from .settings import SegmentSettings
 
 __all__ = [
-    "PatchSettings", "SegmentResult", "NetPredictor", "onnx_bytes", "onnxruntime_available", "segment_water", "water_probability",
+    "SegmentResult", "NetPredictor", "onnx_bytes", "onnxruntime_available", "segment_water", "water_probability",
     "pyramid_sizes", "patch_origins", "guided_upscale", "sharpen", "confine_soft_edge", "drop_unsure_bodies",
 ]
 
 #: A predictor maps a batch of patches (B, P, P, 3) uint8 sRGB to (B, P, P) float32 in [0, 1].
 Predictor = Callable[[np.ndarray], np.ndarray]
-
-@dataclass(frozen=True)
-class PatchSettings:
-    """Settings of the progressive framework; the defaults are the paper's (§2)."""
-
-    patch: int = 512
-    """patch side in pixels; also the coarsest level's largest longest edge"""
-    overlap: float = 0.5
-    """overlap between neighbouring patches (0.5 = a stride of half a patch)"""
-    threshold: float = 0.2
-    """a patch is segmented again where some pixel's probability changed by more than this"""
-    min_changed: int = 1
-    """a patch is segmented again if at least this many of its pixels changed (1: the paper's rule)"""
-    max_edge: int = 2048
-    """the finest level's longest edge is at most this; the guided filter does the rest. The
-    paper goes on to 4K; here 2048 (issue 15): on 512x512 patches of a 4K level the network sees
-    a patch of blue sky or a glacier's snow without its context and calls it water, and the
-    maximum over levels keeps that (authors' scene 8_3: 0.52 at 4096, 0.65 at 2048; no scene of
-    the 18 measured got worse, docs/SEGMENT.md)"""
-    batch: int = 4
-    """patches per network call"""
-    gf_radius: int = 8
-    """guided-filter radius in pixels of the output, at a 1:1 upscale (scaled with the factor)"""
-    gf_eps: float = 5e-4
-    """guided-filter regulariser, for a guide scaled to [0, 1]"""
-    gf_gain: float = 8.0
-    """logistic contrast gain applied to the probability before the guided filter (0: none)"""
-    gf_tile: int = 1024
-    """output tile side for the guided filter (bounds memory on 8K and larger photos)"""
-    drop_unsure: bool = True
-    """remove separate water bodies the network is nowhere sure of (drop_unsure_bodies)"""
-    upscale_small: bool = True
-    """a photo whose longest edge is below ``patch`` is enlarged to it for the network (rather than
-    edge-mirrored into the patch)"""
-    soft_band: float = 3.0
-    """soft mask values (below 128) farther from any water (128 and above) than this many
-    guided-filter radii are set to 0 (confine_soft_edge); 0 keeps them all"""
-
 
 @dataclass
 class SegmentResult:
@@ -121,7 +85,7 @@ def _crop_padded(img: np.ndarray, y: int, x: int, p: int) -> np.ndarray:
 
 
 def water_probability(
-    photo: np.ndarray, predict: Predictor, *, settings: PatchSettings = PatchSettings(),
+    photo: np.ndarray, predict: Predictor, *, settings: SegmentSettings = SegmentSettings(),
     progress: Callable[[str], None] | None = None,
 ) -> SegmentResult:
     """Run the progressive framework. photo: (H, W, 3) uint8 sRGB. -> SegmentResult."""
@@ -191,13 +155,13 @@ def water_probability(
     return SegmentResult(mask=mask, levels=sizes, patches=counts, seconds=time.perf_counter() - t0)
 
 
-#: A separate water body (a component of mask >= 128 other than the largest) is kept only when at
+#: A separate water body (a component of the water, masks.is_water, other than the largest) is kept only when at
 #: least a tenth of it reaches this value (its 90th percentile): the network was sure somewhere in it.
 SURE_WATER = 230
 
 
 def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER, max_pixels: int = 1 << 24) -> np.ndarray:
-    """The mask without its unsure separate water bodies: every component of mask >= 128 but the
+    """The mask without its unsure separate water bodies: every component of the water but the
     largest whose 90th percentile is below ``sure`` is removed, with the soft halo around it (the
     pixels nearer to it than to any kept body). A pond the network is sure of stays a body of its
     own (tests/segment/test_water_bodies.py); a soft grey blob in a bright sky (the bundled
@@ -213,7 +177,7 @@ def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER, max_pixels: int
     H, W = mask.shape
     f = max(1, math.ceil(math.sqrt(H * W / max_pixels)))
     small = mask if f == 1 else cv2.resize(mask, (max(1, W // f), max(1, H // f)), interpolation=cv2.INTER_AREA)
-    core = (small >= 128).astype(np.uint8)
+    core = is_water(small).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(core, connectivity=8)
     if n <= 2:
         return mask
@@ -229,7 +193,7 @@ def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER, max_pixels: int
         else:  # the component's own full-resolution pixels: sureness is not averaged away
             box = mask[y * f : (y + h) * f, x * f : (x + w) * f]
             sel = np.repeat(np.repeat(sel, f, 0), f, 1)[: box.shape[0], : box.shape[1]]
-            vals = box[sel & (box >= 128)]
+            vals = box[sel & is_water(box)]
         if vals.size == 0 or np.percentile(vals, 90) < sure:
             drop.append(i)
     if not drop:
@@ -248,15 +212,15 @@ def drop_unsure_bodies(mask: np.ndarray, sure: int = SURE_WATER, max_pixels: int
 
 
 def confine_soft_edge(mask: np.ndarray, band: float, tile_rows: int = 512) -> np.ndarray:
-    """``mask`` (uint8, modified in place and returned) with every soft value below 128 that lies
-    farther than about ``band`` pixels from any pixel of 128 or more set to 0.
+    """``mask`` (uint8, modified in place and returned) with every soft value that is not water
+    (masks.is_water) and lies farther than about ``band`` pixels from any water pixel set to 0.
 
     The guided filter gives the water a soft edge a few radii wide, which the renderer uses as
     the water layer's opacity. Farther out, a faint probability the network left in the sky or
-    on land (the bundled example: up to 71/255, 100-180 px above its lake, no pixel of it at 128)
+    on land (the bundled example: up to 71/255, 100-180 px above its lake, no pixel of it water)
     would be drawn as a veil of water over the photo: the render showed it as a dark triangle in
-    the sky where the texture's inpainting is dark. Pixels of 128 and above (what every IoU
-    counts) never change. The distance is measured on cells of ``f`` pixels (the band over 8):
+    the sky where the texture's inpainting is dark. Water pixels (what every IoU counts)
+    never change. The distance is measured on cells of ``f`` pixels (the band over 8):
     up to one cell more than ``band``. Memory: a few row tiles and the reduced grid."""
     import cv2
 
@@ -265,10 +229,10 @@ def confine_soft_edge(mask: np.ndarray, band: float, tile_rows: int = 512) -> np
         return mask
     f = max(1, int(band // 8))
     hc, wc = -(-H // f), -(-W // f)
-    cells = np.zeros((hc, wc), np.uint8)  # 1 where a cell holds a pixel >= 128
+    cells = np.zeros((hc, wc), np.uint8)  # 1 where a cell holds a water pixel
     step = max(f, (tile_rows // f) * f)
     for y0 in range(0, H, step):
-        blk = mask[y0 : y0 + step] >= 128
+        blk = is_water(mask[y0 : y0 + step])
         h = blk.shape[0]
         pad = np.zeros((-(-h // f) * f, wc * f), bool)
         pad[:h, :W] = blk
@@ -282,61 +246,8 @@ def confine_soft_edge(mask: np.ndarray, band: float, tile_rows: int = 512) -> np
         rows = np.arange(y0, min(H, y0 + step)) // f
         far = ~near[rows][:, cols]
         blk = mask[y0 : y0 + step]
-        blk[far & (blk < 128)] = 0
+        blk[far & ~is_water(blk)] = 0
     return mask
-
-
-def sharpen(p: np.ndarray, gain: float) -> np.ndarray:
-    """Logistic contrast stretch about 0.5 that keeps 0 and 1 fixed (identity for gain 0)."""
-    if gain <= 0:
-        return p
-    lo, hi = 1 / (1 + math.exp(gain / 2)), 1 / (1 + math.exp(-gain / 2))
-    q = 1.0 / (1.0 + np.exp(-gain * (p - 0.5)))
-    return ((q - lo) * (1.0 / (hi - lo))).astype(np.float32)
-
-
-def guided_upscale(prob: np.ndarray, guide: np.ndarray, *, radius: int = 8, eps: float = 5e-4, tile: int = 1024,
-                   gain: float = 8.0, out_dtype=np.float32) -> np.ndarray:
-    """Upscale a low-resolution probability (h, w) float32 to the guide's size (H, W) with
-    bilinear interpolation followed by a guided filter (He et al.; cv2.ximgproc) on the
-    (H, W, 3) uint8 guide, tile by tile. A guided filter only moves the edges of a mask that
-    has edges (He et al.'s "guided feathering" starts from a binary mask), but the network's
-    upsampled output ramps over many pixels; so the probability is first contrast-stretched
-    (`sharpen`, gain 8: the ramp becomes a few pixels wide) and the filter then aligns that
-    edge with the photo's and feathers it (tiles overlap by the filter's reach, so the result
-    equals the untiled filter up to float rounding). -> (H, W) float32 in [0, 1], or uint8
-    in [0, 255] with ``out_dtype=np.uint8`` (written tile by tile: memory stays bounded)."""
-    if prob.ndim != 2 or guide.ndim != 3 or guide.shape[2] != 3:
-        raise ValueError(f"guided_upscale: prob (h, w) and guide (H, W, 3) expected, got {prob.shape} and {guide.shape}")
-    H, W = guide.shape[:2]
-    h, w = prob.shape
-    sy, sx = h / H, w / W
-    # The blur left by the network scales with the upscale factor, and so does the radius.
-    r = max(1, int(round(radius * max(1.0, 1.0 / min(sy, sx)))))
-    m = 2 * r + 2  # a box filter of radius r applied twice reaches 2r
-    as_u8 = np.dtype(out_dtype) == np.uint8
-    out = np.empty((H, W), np.uint8 if as_u8 else np.float32)
-    prob = np.ascontiguousarray(prob, dtype=np.float32)
-    for y0 in range(0, H, tile):
-        for x0 in range(0, W, tile):
-            y1, x1 = min(H, y0 + tile), min(W, x0 + tile)
-            ya, xa, yb, xb = max(0, y0 - m), max(0, x0 - m), min(H, y1 + m), min(W, x1 + m)
-            # The uint8 guide as is: this OpenCV's float32 three-channel path ignored the guide
-            # in our tests (tests/segment/test_infer.py), so eps is given in 8-bit units.
-            g = np.ascontiguousarray(guide[ya:yb, xa:xb])
-            if (h, w) == (H, W):
-                src = prob[ya:yb, xa:xb]
-            else:
-                # Bilinear upsampling with half-pixel centres, as cv2.resize would do it whole.
-                gx = ((np.arange(xa, xb, dtype=np.float32) + 0.5) * sx - 0.5).clip(0, w - 1)
-                gy = ((np.arange(ya, yb, dtype=np.float32) + 0.5) * sy - 0.5).clip(0, h - 1)
-                mx = np.broadcast_to(gx[None, :], (yb - ya, xb - xa)).astype(np.float32)
-                my = np.broadcast_to(gy[:, None], (yb - ya, xb - xa)).astype(np.float32)
-                src = cv2.remap(prob, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            f = cv2.ximgproc.guidedFilter(g, sharpen(np.ascontiguousarray(src), gain), r, eps * 255.0 * 255.0, -1)
-            f = np.clip(f[y0 - ya : y1 - ya, x0 - xa : x1 - xa], 0.0, 1.0)
-            out[y0:y1, x0:x1] = np.rint(f * 255.0) if as_u8 else f
-    return out
 
 
 class _OnnxInput:
@@ -359,7 +270,7 @@ class _OnnxInput:
 
 
 def onnx_bytes(net, patch: tuple[int, int] = (512, 512), batch: int = 1) -> bytes:
-    """Export `net` (a WaterNet) to an in-memory ONNX graph for `batch` patches of `patch`
+    """Export `net` (a MosaicWaterNet) to an in-memory ONNX graph for `batch` patches of `patch`
     (h, w) pixels; input (batch, h, w, 3) uint8, output (batch, 1, h/4, w/4) float32 logits.
     All shapes are static, so the exporter folds the TF "SAME" padding arithmetic into
     constants and ONNX Runtime can fuse the pads into the convolutions (with a dynamic batch
@@ -392,7 +303,7 @@ def onnxruntime_available() -> bool:
 
 
 class NetPredictor:
-    """Wrap a WaterNet as a Predictor: (B, P, P, 3) uint8 -> (B, P, P) float32 probability.
+    """Wrap a water network as a Predictor: (B, P, P, 3) uint8 -> (B, P, P) float32 probability.
 
     The stride-4 logit is brought to the patch size with TF's legacy bilinear alignment
     (output pixel i samples logit i / 4), as the model was trained, then squashed.
@@ -400,12 +311,12 @@ class NetPredictor:
     backend:
     - "onnxruntime" (the default where it is installed, "auto"): the network is exported
       from the PyTorch model once per patch size (in memory, about 2 s) and run by ONNX
-      Runtime's CPU provider; about 4x less CPU per 512x512 patch than eager PyTorch (measured
-      4.2x: 0.41 vs 1.73 CPU-s per patch, median of 3, 2 threads, bench/segment.py
-      --backend-ratio, 2026-12-16 on the 2-core machine at load 24), with the same
+      Runtime's CPU provider; about 4x less CPU per 512x512 patch than eager PyTorch (0.41 vs
+      1.73 CPU-s per patch with 2 threads on a 2-core machine: bench/segment.py --backend-ratio),
+      with the same
       probabilities up to float rounding (tests/segment/test_infer.py);
     - "torch": eager PyTorch in channels_last (about 20% less CPU than the default layout);
-      ``jit=True`` traces and freezes it first (measured: no gain per patch, off).
+      ``jit=True`` traces and freezes it first (no gain per patch, so off by default).
     threads: intra-op threads (default: torch's setting, i.e. the machine's cores)."""
 
     def __init__(self, net, *, threads: int | None = None, jit: bool = False, backend: str = "auto"):
@@ -421,7 +332,7 @@ class NetPredictor:
             raise ValueError(f"unknown backend {backend!r} (onnxruntime, torch, auto)")
         self.backend = backend
         self.threads = int(threads) if threads else torch.get_num_threads()
-        # channels_last: about 20% less CPU per patch than the default layout, measured here.
+        # channels_last: about 20% less CPU per patch than the default layout.
         self.net = net.eval()
         if backend == "torch":
             self.net = self.net.to(memory_format=torch.channels_last)
@@ -492,7 +403,7 @@ class NetPredictor:
         batch = np.ascontiguousarray(batch, dtype=np.uint8)
         if self.backend == "onnxruntime":
             # One patch per call: a static batch of 1 wastes nothing on a level's last, partial
-            # batch, and measured here it costs no more CPU per patch than batches of 4 or 8.
+            # batch, and it costs no more CPU per patch than batches of 4 or 8.
             return self._run_onnx(batch)
         torch = self.torch
         x = torch.from_numpy(batch).permute(0, 3, 1, 2).float()
@@ -513,7 +424,7 @@ class NetPredictor:
         return out
 
 
-def segment_water(photo: np.ndarray, *, net=None, settings: PatchSettings = PatchSettings(),
+def segment_water(photo: np.ndarray, *, net=None, settings: SegmentSettings = SegmentSettings(),
                   progress: Callable[[str], None] | None = None) -> SegmentResult:
     """Segment the water of an (H, W, 3) uint8 sRGB photo with the shipped model (or `net`)."""
     from .build import build_water

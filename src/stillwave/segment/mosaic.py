@@ -145,7 +145,7 @@ def conv_layers(net: MosaicR4) -> list[tuple[str, Conv]]:
 
 
 class MosaicWaterNet(nn.Module):
-    """The water head on MOSAIC, as WaterNet's on the DeepLab: the water logit is the log-odds
+    """The water head on MOSAIC: the water logit is the log-odds
     of the water classes (22 water, 27 sea) under the 32-way softmax. The input is the
     pipeline's, (pixel - 128) / 128, rescaled here to the graph's (pixel - 128) / 127.5.
     Output: (B, 1, H/4, W/4) logits."""

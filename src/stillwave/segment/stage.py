@@ -16,48 +16,9 @@ import numpy as np
 from ..errors import InputError
 from ..masks import check_water, water_fraction
 from ..scene import MASK_FILE, MASK_SHEET_FILE, Scene, as_scene
+from .settings import SegmentSettings
 
-__all__ = ["SegmentSettings", "SegmentOutput", "segment_scene", "contact_sheet"]
-
-
-@dataclass(frozen=True)
-class SegmentSettings:
-    """How the water is found; the defaults are the paper's (and `stillwave segment`'s)."""
-
-    max_edge: int = 2048
-    """longest edge of the finest pyramid level (at least 512; smaller is faster; 2048 since issue 15)"""
-    batch: int = 4
-    """patches per network call"""
-    min_changed: int = 1
-    """re-segment a patch only if at least this many of its pixels changed (1: the paper's rule)"""
-    weights: str | Path | None = None
-    """segmentation weights (safetensors) instead of the shipped ones"""
-    sheet: bool = True
-    """also write the contact sheet mask_sheet.jpg (photo | mask | overlay)"""
-    water: tuple[tuple[int, int], ...] = ()
-    """hints: "this is water" clicks, (x, y) in photo pixels; the mask is refined around them (segment/hints.py)"""
-    land: tuple[tuple[int, int], ...] = ()
-    """hints: "this is land" clicks, (x, y) in photo pixels"""
-    scribble: str | Path | None = None
-    """hints: a photo-sized PNG, blue = water, red = land"""
-
-    def hints(self):
-        """The hints as a segment.hints.Hints (false when there are none)."""
-        from .hints import Hints
-
-        return Hints(tuple(tuple(int(v) for v in p) for p in self.water),
-                     tuple(tuple(int(v) for v in p) for p in self.land), self.scribble)
-
-    def validate(self) -> None:
-        if self.weights is not None and not Path(self.weights).is_file():
-            raise InputError(f"segmentation weights not found: {self.weights}")
-        if self.max_edge < 512:
-            raise InputError("--max-edge must be at least 512")
-        if self.batch < 1:
-            raise InputError("--batch must be at least 1")
-        if self.min_changed < 1:
-            raise InputError("--min-changed must be at least 1")
-        self.hints().validate()  # the points' form and the scribble's file; their place needs the photo
+__all__ = ["SegmentOutput", "segment_scene", "contact_sheet"]
 
 
 @dataclass(frozen=True)
@@ -104,13 +65,36 @@ def _write_sheet(scene: Scene, photo: np.ndarray, mask: np.ndarray) -> Path:
     return path
 
 
+def _refine_scene_mask(scene: Scene, photo: np.ndarray, hints, *, sheet: bool,
+                       say: Callable[[str], None]) -> SegmentOutput:
+    """segment_scene's path for hints on a scene that has a mask: that mask refined around the
+    hints (hints.refine_mask), written back (mask.png, the contact sheet, provenance)."""
+    from .hints import refine_mask
+
+    t0 = time.perf_counter()
+    before = scene.mask()
+    prev = scene.meta.get("provenance", {}).get("mask", {}).get("source", "")
+    out = refine_mask(photo, before, hints)
+    check_water(out, what="the mask refined by your hints",
+                hint="the hints took away (almost) all the water; nothing was changed")
+    source = prev if prev.startswith("hints") else (f"hints on {prev}" if prev else "hints")
+    sheet_path = _write_sheet(scene, photo, out) if sheet else None
+    scene.set_mask(out, source=source)
+    changed = int(np.count_nonzero(out != before))
+    scene.record("segment", hints=hints.record(), refined=True, changed_pixels=changed,
+                 seconds=round(time.perf_counter() - t0, 2), water_fraction=round(water_fraction(out), 4))
+    scene.save()
+    say(f"hints: {changed} pixels changed; water {water_fraction(before) * 100:.1f}% -> "
+        f"{water_fraction(out) * 100:.1f}% of the photo; wrote {scene.file(MASK_FILE)}")
+    return SegmentOutput(scene.file(MASK_FILE), sheet_path, water_fraction(out), time.perf_counter() - t0, source)
+
+
 def segment_scene(scene: Scene | str | Path, settings: SegmentSettings = SegmentSettings(), *,
                   mask: str | Path | None = None, progress: Callable[[str], None] | None = None) -> SegmentOutput:
     """Write the scene's water mask: the network's (paper §2), or the user's own ``mask`` file
     (white = water, photo-sized). The network's mask is refused (NoWaterError, nothing written
     but the contact sheet) when it holds almost no water; a user's mask is taken as it is."""
     say = progress or (lambda _m: None)
-    settings.validate()
     if mask is not None and not Path(mask).is_file():
         raise InputError(f"mask not found: {mask}")
     scene = as_scene(scene)
@@ -139,17 +123,14 @@ def segment_scene(scene: Scene | str | Path, settings: SegmentSettings = Segment
         return SegmentOutput(scene.file(MASK_FILE), sheet, frac, time.perf_counter() - t0, source)
 
     if hints and scene.has("mask"):
-        from .hints import refine_scene_mask
-
-        return refine_scene_mask(scene, photo, hints, sheet=settings.sheet, write_sheet=_write_sheet, say=say)
+        return _refine_scene_mask(scene, photo, hints, sheet=settings.sheet, say=say)
 
     from .build import WATER_WEIGHTS, build_water
-    from .infer import PatchSettings, segment_water
+    from .infer import segment_water
 
     net = build_water(settings.weights)
     t0 = time.perf_counter()
-    res = segment_water(photo, net=net, settings=PatchSettings(max_edge=settings.max_edge, batch=settings.batch,
-                                                               min_changed=settings.min_changed),
+    res = segment_water(photo, net=net, settings=settings,
                         progress=say)
     if settings.sheet:
         sheet = _write_sheet(scene, photo, res.mask)  # also when no water is found: a look shows why

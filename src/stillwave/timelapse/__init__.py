@@ -11,14 +11,14 @@ from __future__ import annotations
 from .._lazy import lazy_exports
 
 _EXPORTS = {
-    "timelapse": ".pipeline",
-    "TimelapseSettings": ".pipeline",
-    "TimelapseOutput": ".pipeline",
-    "Look": ".pipeline",
-    "MAX_LOOKS": ".pipeline",
-    "GEOMETRY_NAMES": ".pipeline",
-    "median_geometry": ".pipeline",
-    "TEXTURE_MODES": ".pipeline",
+    "timelapse": ".looks",
+    "TimelapseSettings": ".looks",
+    "TimelapseOutput": ".looks",
+    "Look": ".looks",
+    "MAX_LOOKS": ".looks",
+    "GEOMETRY_NAMES": ".looks",
+    "median_geometry": ".looks",
+    "TEXTURE_MODES": ".looks",
     "PRESETS": ".transfer",
     "Preset": ".transfer",
     "TRANSFER_METHODS": ".transfer",

@@ -23,13 +23,15 @@ import numpy as np
 from PIL import Image
 
 from ..errors import InputError
+from ..options import Validated, setting
+from ..masks import WATER_THRESHOLD
 from ..params import GEOMETRY_NAMES, PARAM_SPECS, Params, params_to_json
 from ..render import RenderSettings
 
 __all__ = ["ViewerSettings", "build_viewer", "build_viewer_html", "build_viewer_from_scene", "param_specs_js",
            "viewer_data"]
 
-#: JS files in the order they are inlined, after the GLSL chunks: spectrum.js and gl.js define one
+#: JS files in the order they are inlined, after the GLSL chunks and python_js(): spectrum.js and gl.js define one
 #: global each (SWSpectrum, SWGL); the viewer's modules (js/*.js, docs/VIEWER.md "Code layout")
 #: each add to the SW_VIEWER namespace that js/core.js opens; js/main.js wires them and runs last.
 JS_FILES = (
@@ -73,26 +75,26 @@ _RENDER = RenderSettings()
 
 
 @dataclass(frozen=True)
-class ViewerSettings:
+class ViewerSettings(Validated):
     """The renderer settings the page uses; the same names and defaults as stillwave.render's."""
 
     grid: int = _RENDER.grid
-    """FFT grid per side (power of two, 16..1024)."""
-    spectrum: str = _RENDER.spectrum
-    """'elfouhaily' or 'phillips'."""
+    """FFT grid per side, a power of two, 16..1024"""
+    spectrum: str = setting(_RENDER.spectrum, choices=("elfouhaily", "phillips"))
+    """wave spectrum"""
     seed: int = _RENDER.seed
-    """wave phase seed."""
+    """wave phase seed"""
     loop_seconds: float = _RENDER.loop_seconds
-    """the animation's period T in seconds."""
+    """loop period T in seconds"""
     march_steps: int = _RENDER.march_steps
-    """steps of the reflection march (the full march and the precompute)."""
-    fresnel: str = _RENDER.fresnel
-    """'dielectric' (exact, n = 1.333) or 'schlick' (F0 = 0.02)."""
-    mode: str = "precomputed"
-    """'precomputed' (supplemental optimisation) or 'full' (per-pixel march, the reference)."""
+    """steps of the reflection march (the full march and the precompute)"""
+    fresnel: str = setting(_RENDER.fresnel, choices=("dielectric", "schlick"))
+    """Fresnel term (dielectric: exact, n = 1.333; schlick: F0 = 0.02)"""
+    mode: str = setting("precomputed", choices=("precomputed", "full"))
+    """reflection: precomputed collisions (supplemental optimisation) or the full per-pixel march"""
     max_size: int = 3840
-    """longest side of the inlined images; larger scenes are downscaled (area filter), as the
-    offline renderer's SceneImages.resized does. The camera is unchanged (same aspect)."""
+    """longest side of the images inlined in the page; larger scenes are downscaled (area filter,
+    as the offline renderer's SceneImages.resized; the camera is unchanged)"""
 
     def validate(self) -> None:
         if self.grid < 16 or self.grid > 1024 or self.grid & (self.grid - 1):
@@ -147,6 +149,19 @@ def kernel_constants() -> dict[str, float]:
 
     out: dict[str, float] = {n: getattr(render, n) for n in KERNEL_CONSTANTS + OCEAN_CONSTANTS}
     return {k: (int(v) if k in INT_CONSTANTS else float(v)) for k, v in out.items()}
+
+
+def mask_constants() -> dict[str, float]:
+    """The water rule (stillwave.masks.is_water: mask >= WATER_THRESHOLD) for the GLSL, which reads
+    the mask as value / 255: MASK_WATER lies half a step below WATER_THRESHOLD / 255, so the float
+    test is exactly the integer one."""
+    return {"MASK_WATER": (WATER_THRESHOLD - 0.5) / 255.0}
+
+
+def python_js() -> str:
+    """The first lines of the page's code: the numbers its JS shares with the package (SW_PY),
+    written here from Python so that the JS declares none of its own."""
+    return "var SW_PY = " + json.dumps({"WATER_THRESHOLD": WATER_THRESHOLD}) + ";\n"
 
 
 def _png_data_uri(img: np.ndarray) -> str:
@@ -291,7 +306,7 @@ def viewer_data(
         "reflections": refl_list,
         "mask": mask_uri or _png_data_uri(mask),
         "noise": _b64(noise),
-        "constants": kernel_constants(),
+        "constants": {**kernel_constants(), **mask_constants()},
         "int_constants": list(INT_CONSTANTS),
         "export_format": params_to_json(params[0])["format"],
         "balls": [b.to_json() for b in balls],
@@ -329,7 +344,7 @@ def build_viewer_html(
                        photo_uris=photo_uris, reflection_uris=reflection_uris, mask_uri=mask_uri, balls=balls)
     template = _pkg_text("template.html")
     glsl = "\n".join(_pkg_text(f"glsl/{n}") for n in GLSL_FILES)
-    js = "\n".join(_pkg_text(n) for n in JS_FILES)
+    js = python_js() + "\n".join(_pkg_text(n) for n in JS_FILES)
     html = template.replace("/*@TITLE@*/", _html_escape(title))
     html = html.replace("/*@DATA@*/", _script_json(data))
     html = html.replace("/*@CODE@*/", (glsl + "\n" + js).replace("</script", "<\\/script"))

@@ -7,8 +7,12 @@ decay) ends after ``--steps`` or ``--budget-minutes`` of training time, whicheve
 ``--max-minutes`` bounds one invocation's wall time. It trains on random crops of the 224×224 pairs (the network is fully
 convolutional; crops cost less per step on 2 cores) and evaluates on whole held-out pairs.
 
+The shipped weights are the colour-normalised network (``--norm-ref 0.3``; the command that
+trained them is in their JSON):
+
     python -m stillwave_train.reflect.train --data data/reflect --run runs/reflect \\
-        --steps 3000 --export src/stillwave/weights/reflect_unet.safetensors
+        --steps 20000 --batch 8 --crop 128 --lr 1e-3 --norm-ref 0.3 --target-gain 1.5 \\
+        --export src/stillwave/weights/reflect_unet_colour.safetensors
 """
 
 from __future__ import annotations

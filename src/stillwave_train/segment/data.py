@@ -191,8 +191,8 @@ def make_composite(sky: np.ndarray, rng: np.random.Generator, size: int = 384, *
     refl = frame[src_r, np.arange(W)[None, :]]
     params = random_params(rng, angle=angle).replace(fov=fov)
     if calm > 0 and rng.random() < calm:
-        # Calm water (issue 15: a fine-tune called the mirror image of land in a still lake
-        # dry): little wind, little chop, so the reflection is a near-exact mirror.
+        # Calm water: little wind, little chop, so the reflection is a near-exact mirror (without
+        # such composites the network calls the mirror image of land in a still lake dry).
         params = params.replace(windspeed=float(rng.uniform(1.5, 3.5)), choppiness=float(rng.uniform(0.0, 0.6)))
     st = settings or RenderSettings(grid=256, seed=int(rng.integers(1 << 30)), march_steps=24)
     img = render_frame(SceneImages.from_arrays(frame, mask, refl), params, float(rng.uniform(0, 8)), size=(W, H),
@@ -241,8 +241,8 @@ def augment_dry(frame: np.ndarray, rng: np.random.Generator, *, haze: float = 0.
 
 
 def _paste_posts(img, label, shore, frame, rng):
-    """Reeds and posts standing in the water (issue 15: the bundled example lost its reeds to
-    the water): thin, near-vertical strokes from below the water's top edge up past it or
+    """Reeds and posts standing in the water (without them the network takes reeds, such as the
+    bundled example's, for water): thin, near-vertical strokes from below the water's top edge up past it or
     ending in the water, coloured like the shore (dark stems, weathered wood), labelled
     not-water; their mirror image in the water is left to the water (a real reflection)."""
     img, label = img.copy(), label.copy()
@@ -271,9 +271,9 @@ def _paste_posts(img, label, shore, frame, rng):
 
 
 def _paste_foreground(img, label, shore, src, rng, src_water=None):
-    """Dry ground between the camera and the water (issue 15: the pier boards of BytheWater
-    and ColdRipple, the pebble beach of EveningGlow, the sand of a beach were all called water,
-    because every other composite has water from its shoreline down to the frame's bottom).
+    """Dry ground between the camera and the water (every other composite has water from its
+    shoreline down to the frame's bottom, so without these the network calls pier boards
+    (BytheWater, ColdRipple), a pebble beach (EveningGlow) or a beach's sand water).
     Either a bank across the bottom (beach, meadow, shingle: a second, nearer shoreline) or a
     pier (a trapezoid from the bottom edge narrowing towards the far shore, often planked).
     Its texture is the lower part of another photo (mostly ground) seen in perspective, now and
@@ -281,7 +281,7 @@ def _paste_foreground(img, label, shore, src, rng, src_water=None):
     weathered boards; labelled not-water. Nothing of it is mirrored: it stands in front.
     src_water (the teacher's P(water) on src, uint8): the strip must be dry by it (under 2% of
     its pixels at P >= 0.1), else there is no foreground: a photo's own lake pasted as "dry
-    ground" taught the first run with foregrounds (f1) to call real water in front dry."""
+    ground" teaches the network to call real water in front of the camera dry."""
     img, label = img.copy(), label.copy()
     H, W = label.shape
     sh, sw = src.shape[:2]

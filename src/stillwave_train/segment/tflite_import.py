@@ -1,4 +1,5 @@
-"""Read the public ADE20K DeepLabV3-MobileNetV2 TFLite model into our PyTorch network.
+"""Read TFLite models: the flatbuffer reader (also mosaic_import's) and the public ADE20K
+DeepLabV3-MobileNetV2 model mapped onto stillwave_train.segment.deeplab.
 
 The flatbuffer is parsed here with a few lines of our own (no TensorFlow, no flatbuffers
 package): we need the tensors (shape, quantisation, constant data) and each operator's
@@ -189,7 +190,7 @@ def read_tflite(path: str | Path) -> TFLiteModel:
     return TFLiteModel(tensors, ops, [int(x) for x in sub.vector(1, np.int32)], [int(x) for x in sub.vector(2, np.int32)])
 
 
-# --- mapping onto stillwave.segment.net.DeepLabV3MobileNetV2 ------------------------------
+# --- mapping onto stillwave_train.segment.deeplab.DeepLabV3MobileNetV2 ---------------------
 
 def _conv_weight(t: QTensor, depthwise: bool) -> np.ndarray:
     w = t.dequantized()  # TFLite: conv (O, kh, kw, I); depthwise (1, kh, kw, C)
@@ -252,11 +253,11 @@ def state_dict_from_tflite(path: str | Path, *, check_sha256: bool = True) -> tu
 
 
 def build_ade20k(tflite_path: str | Path):
-    """The 32-class ADE20K network (stillwave.segment.net.DeepLabV3MobileNetV2) with weights
+    """The 32-class ADE20K network (deeplab.DeepLabV3MobileNetV2) with weights
     dequantised from the TFLite model."""
     import torch
 
-    from stillwave.segment.net import DeepLabV3MobileNetV2
+    from .deeplab import DeepLabV3MobileNetV2
 
     sd, _ = state_dict_from_tflite(tflite_path)
     net = DeepLabV3MobileNetV2()
@@ -265,9 +266,9 @@ def build_ade20k(tflite_path: str | Path):
 
 
 def build_water_from_tflite(tflite_path: str | Path):
-    """The water head (stillwave.segment.net.WaterNet) initialised from the ADE20K model: the
-    start of fine-tuning, and the teacher of the pseudo-labels."""
-    from stillwave.segment.net import WaterNet
+    """The water head (deeplab.WaterNet) initialised from the ADE20K model: bench/segment.py's
+    baseline and the teacher of its held-out composites' sky water."""
+    from .deeplab import WaterNet
 
     net = WaterNet()
     net.deeplab.load_state_dict(build_ade20k(tflite_path).state_dict())

@@ -1,7 +1,7 @@
-"""Fine-tune the water head of the ADE20K DeepLab on synthetic composites and pseudo-labelled
-real photos (paper supplemental, "Dataset for water segmentation"). Resumable.
+"""Fine-tune the water head of MOSAIC R4 on synthetic composites and pseudo-labelled real photos
+(paper supplemental, "Dataset for water segmentation"). Resumable.
 
-    python -m stillwave_train.segment.train --cache CACHE --minutes 50
+    python -m stillwave_train.segment.train --arch mosaic --cache CACHE --minutes 50
 
 Stages (each skips what CACHE already holds, so an interrupted run picks up where it was):
   1. pseudo-labels: the original model's confident water / not-water on every real photo;
@@ -29,25 +29,27 @@ from stillwave.masks import is_water
 from stillwave.provenance import git_commit
 
 REPO = Path(__file__).resolve().parents[3]
-DEFAULT_TFLITE = REPO / ".." / "shared" / "models" / "deeplabv3_mnv2_ade20k_uint8.tflite"
 
 
 def start_net(arch: str, tflite: Path):
     """The network a run starts from (and the teacher of its pseudo-labels): the water head on
-    the ADE20K DeepLab ("deeplab", from --tflite) or on MOSAIC R4 ("mosaic", from --mosaic)."""
+    MOSAIC R4 ("mosaic", the TFLite file `tflite`, by default --mosaic's). "deeplab", the water
+    head on the ADE20K DeepLab (a deeplabv3_mnv2_ade20k TFLite file), only marks the sky water
+    of bench/segment.py's held-out composites (teacher_maps); nothing is trained from it."""
     if arch == "mosaic":
         from .mosaic_import import build_mosaic_water
 
         return build_mosaic_water(tflite)
-    from .tflite_import import build_water_from_tflite
+    if arch == "deeplab":
+        from .tflite_import import build_water_from_tflite
 
-    return build_water_from_tflite(tflite)
+        return build_water_from_tflite(tflite)
+    raise ValueError(f"unknown start network {arch!r}; choose mosaic or deeplab")
 
 
 def backbone_of(net):
-    """(stem, blocks) of either water network, for freezing the early layers."""
-    inner = getattr(net, "mosaic", None) or net.deeplab.backbone
-    return inner.stem, inner.blocks
+    """(stem, blocks) of the water network, for freezing the early layers."""
+    return net.mosaic.stem, net.mosaic.blocks
 
 
 def _log(msg: str) -> None:
@@ -61,9 +63,10 @@ def _save_npz(path: Path, **arrs) -> None:
 
 
 # --- stage 1: pseudo-labels ------------------------------------------------------------------
-def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 1024, arch: str = "deeplab") -> list[Path]:
+def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 1024, arch: str = "mosaic") -> list[Path]:
     from .data import load_small, pseudo_label
-    from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
+    from stillwave.segment.infer import NetPredictor, water_probability
+    from stillwave.segment.settings import SegmentSettings
 
     out_dir = cache / "pseudo"
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -75,7 +78,7 @@ def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 10
             if teacher is None:
                 teacher = NetPredictor(start_net(arch, tflite))
             img = load_small(p, longest)
-            prob = water_probability(img, teacher, settings=PatchSettings(max_edge=longest)).prob
+            prob = water_probability(img, teacher, settings=SegmentSettings(max_edge=longest)).prob
             lab = pseudo_label(prob)
             _save_npz(f, image=img, label=lab, source=str(p))
             _log(f"pseudo {p.name}: water {float((lab == 1).mean()):.3f} ignored {float((lab == 255).mean()):.3f}")
@@ -83,12 +86,13 @@ def make_pseudo(cache: Path, tflite: Path, photos: list[Path], longest: int = 10
     return done
 
 
-def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 768, arch: str = "deeplab") -> dict[str, np.ndarray]:
+def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 768, arch: str = "mosaic") -> dict[str, np.ndarray]:
     """The original model's water probability (uint8, 255 = 1) on each photo as
     data.load_small(p, longest) loads it; cached. Composites use it to ignore a sky photo's
     own water instead of calling it dry."""
     from .data import load_small
-    from stillwave.segment.infer import NetPredictor, PatchSettings, water_probability
+    from stillwave.segment.infer import NetPredictor, water_probability
+    from stillwave.segment.settings import SegmentSettings
 
     d = cache / (f"teacher{longest}" if arch == "deeplab" else f"teacher{longest}_{arch}")
     d.mkdir(parents=True, exist_ok=True)
@@ -98,7 +102,7 @@ def teacher_maps(cache: Path, tflite: Path, photos: list[Path], longest: int = 7
         if not f.exists():
             if teacher is None:
                 teacher = NetPredictor(start_net(arch, tflite))
-            m = water_probability(load_small(p, longest), teacher, settings=PatchSettings(max_edge=longest)).mask
+            m = water_probability(load_small(p, longest), teacher, settings=SegmentSettings(max_edge=longest)).mask
             tmp = f.with_suffix(".tmp.npy")
             np.save(tmp, m)
             os.replace(tmp, f)
@@ -233,7 +237,7 @@ def _loss(net, x, y):
 
 def train(cache: Path, tflite: Path, real: list[Path], synth: list[Path], *, minutes: float, max_steps: int,
           batch: int, crop: int, lr: float, freeze_blocks: int, seed: int, restart: bool = False,
-          snapshots: bool = False, arch: str = "deeplab", l2sp: float = 0.0) -> Path:
+          snapshots: bool = False, arch: str = "mosaic", l2sp: float = 0.0) -> Path:
     import torch
 
     torch.set_num_threads(1)
@@ -346,8 +350,6 @@ def _init_checkpoint(ckpt: Path, src: Path, average: Path | None, w: float) -> N
 
 # --- stage 4: export -------------------------------------------------------------------------
 ARCH_RECORD = {
-    "deeplab": {"architecture": "stillwave.segment.net.WaterNet (DeepLabV3+ MobileNetV2, OS16, water head over ADE20K classes 22, 27)",
-                "origin": "fine-tuned from deeplabv3_mnv2_ade20k_uint8.tflite (mlcommons/mobile_models, Apache-2.0); see segment_NOTICE"},
     "mosaic": {"architecture": "stillwave.segment.mosaic.MosaicWaterNet (MOSAIC R4 multi-kernel pyramid, OS16, water head over ADE20K-top31 classes 22, 27)",
                "origin": "fine-tuned from mosaic_r4_ade20k31_uint8.tflite (mlcommons/mobile_open R4, MLCommons Association License = Apache-2.0 text); see segment_NOTICE"},
 }
@@ -402,7 +404,7 @@ def export(cache: Path, out: Path, argv: list[str], info: dict) -> str:
         "sha256": sha,
         "bytes": out.stat().st_size,
         "dtype": "float16",
-        **(ARCH_RECORD[info.get("arch", "deeplab")]),
+        **(ARCH_RECORD[info.get("arch", "mosaic")]),
         "command": "python -m stillwave_train.segment.train " + " ".join(argv),
         "git_commit": commit,
         "code_modified_since_commit": dirty,
@@ -419,9 +421,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m stillwave_train.segment.train", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cache", type=Path, required=True, help="folder for pseudo-labels, composites and the checkpoint")
-    ap.add_argument("--tflite", type=Path, default=DEFAULT_TFLITE, help="the ADE20K model (shared/models)")
-    ap.add_argument("--arch", choices=["deeplab", "mosaic"], default="deeplab",
-                    help="the network to fine-tune: the ADE20K DeepLab (--tflite) or MOSAIC R4 (--mosaic); its own water head is the pseudo-label teacher")
+    ap.add_argument("--arch", choices=["mosaic"], default="mosaic",
+                    help="the network to fine-tune: MOSAIC R4 (--mosaic); its own water head is the pseudo-label teacher")
     ap.add_argument("--mosaic", type=Path, default=None, help="the MOSAIC R4 model (default shared/models/mosaic_r4_ade20k31_uint8.tflite)")
     ap.add_argument("--l2sp", type=float, default=0.0, help="training: weight of the pull towards the starting weights (L2-SP; 0: none)")
     ap.add_argument("--average-start", type=float, default=0.0,
@@ -475,10 +476,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stage", choices=["all", "pseudo", "data", "train", "export"], default="all")
     ap.add_argument("--out", type=Path, default=REPO / "src" / "stillwave" / "weights" / "segment_water.safetensors")
     a = ap.parse_args(argv)
-    if a.arch == "mosaic":
-        from .mosaic_import import DEFAULT_MOSAIC
+    from .mosaic_import import DEFAULT_MOSAIC
 
-        a.tflite = a.mosaic or DEFAULT_MOSAIC
+    a.tflite = a.mosaic or DEFAULT_MOSAIC
 
     from .data import registry_photos, shared_photos
 

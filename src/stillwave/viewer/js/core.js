@@ -7,8 +7,11 @@ var SW_VIEWER = {};
 // the most balls on the water: the size of the shader's ball arrays, named once in
 // glsl/balls.glsl.js (the pipeline checks it against the compiled program)
 SW_VIEWER.MAX_BALLS = SW_GLSL.MAX_BALLS;
-// mask >= this (of 255) is water (stillwave.masks.WATER_THRESHOLD)
-SW_VIEWER.MASK_THRESHOLD = 128;
+// the water rule, stillwave.masks.is_water: a mask value (0..255) at or above
+// stillwave.masks.WATER_THRESHOLD is water; build.py writes the threshold (SW_PY) from Python.
+// Every mask test of the page goes through isWater (the GLSL's MASK_WATER is the same rule).
+SW_VIEWER.MASK_THRESHOLD = SW_PY.WATER_THRESHOLD;
+SW_VIEWER.isWater = function (v) { return v >= SW_VIEWER.MASK_THRESHOLD; };
 
 SW_VIEWER.fail = function (msg) {
   const box = document.getElementById("error");

@@ -29,7 +29,7 @@ SW_VIEWER.input = function (app) {
   // water (the newest MAX_BALLS are kept)
   function addBall(u, v, radius, color) {
     const ix = Math.min(W - 1, Math.max(0, Math.floor(u * W))), iy = Math.min(H - 1, Math.max(0, Math.floor(v * H)));
-    if (app.pipeline.mask()[iy * W + ix] < SW_VIEWER.MASK_THRESHOLD) return false;
+    if (!SW_VIEWER.isWater(app.pipeline.mask()[iy * W + ix])) return false;
     const at = SW_VIEWER.camera(state.params, app.aspect).waterPoint(u, v);
     if (!at) return false;
     state.balls.push({ u, v, x: at[0], z: at[1], radius: radius ?? state.ball.radius, color: color ?? state.ball.color });

@@ -1,11 +1,11 @@
-/* The mask's edge over the frame (issue 15): where the water mask ends, drawn as a 1-pixel
+/* The mask's edge over the frame: where the water mask ends, drawn as a 1-pixel
  * outline on a 2D canvas stacked on the WebGL one (same size, no pointer events), so a user
  * sees where the segmentation is wrong and can fix it with `stillwave segment DIR --water X,Y
  * --land X,Y` (the photo pixel under the mouse is shown beside the toggle). Off by default;
  * the panel's "mask edge" box or URL edge=1 turns it on. The frame itself (screenshots,
  * readPixels) never contains it.
  *
- * An edge pixel is a canvas pixel on the water (the decoded mask >= MASK_THRESHOLD at the photo
+ * An edge pixel is a canvas pixel on the water (SW_VIEWER.isWater of the decoded mask at the photo
  * pixel nearest its centre, for the current view window) with a 4-neighbour that is not; the
  * photo's border is no edge. Redrawn only when the window or the toggle changes. */
 "use strict";
@@ -30,7 +30,7 @@ SW_VIEWER.maskEdge = function (app) {
     const wet = new Uint8Array(outW * outH);
     for (let j = 0; j < outH; j++) {
       const r = row[j] * W;
-      for (let i = 0; i < outW; i++) wet[j * outW + i] = mask[r + col[i]] >= SW_VIEWER.MASK_THRESHOLD ? 1 : 0;
+      for (let i = 0; i < outW; i++) wet[j * outW + i] = SW_VIEWER.isWater(mask[r + col[i]]) ? 1 : 0;
     }
     const edge = new Uint8Array(outW * outH);
     for (let j = 0; j < outH; j++) {

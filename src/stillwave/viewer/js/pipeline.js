@@ -123,7 +123,7 @@ SW_VIEWER.pipeline = function (app) {
     for (let x = 0; x < W; x++) {
       let cur = NO_BOUNDARY;
       for (let y = H - 1; y >= 0; y--) {
-        if (mask[y * W + x] >= SW_VIEWER.MASK_THRESHOLD) {
+        if (SW_VIEWER.isWater(mask[y * W + x])) {
           out[y * W + x] = NO_BOUNDARY;
           cur = 1.0 - 2.0 * (y / H);
         } else {

@@ -16,7 +16,7 @@ light over time. Here, through the stage API:
    fit.colors, on the look's photo and texture): the colours then match the geometry they are
    shown with;
 4. Scene.set_look / Scene.set_timelapse write the per-look photos and textures, scene.json's list
-   of sets and the demo-format list (timelapse.json); render.timelapse renders the cross-faded
+   of sets and the demo-format list (timelapse.json); timelapse.video renders the cross-faded
    loop (timelapse.mp4) and viewer.build the page with its time-lapse slider.
 
 With ``resume`` every look whose fit is complete is kept; ``force`` starts over.
@@ -31,9 +31,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .._guard import run_guard
+from .._guard import check_out, run_guard, scene_for_photo
 from ..errors import InputError
+from ..options import setting
 from ..params import PARAM_SPECS, Params
+from ..render.settings import parse_size
+from .transfer import TRANSFER_METHODS
 
 __all__ = ["TimelapseSettings", "TimelapseOutput", "Look", "timelapse", "median_geometry", "GEOMETRY_NAMES",
            "MAX_LOOKS", "MIN_LOOKS", "TEXTURE_MODES"]
@@ -56,41 +59,44 @@ _SOLVE_TIMES = (0.0, 1.3, 2.7, 4.1)
 class TimelapseSettings:
     """The run's settings (the defaults are `stillwave timelapse`'s)."""
 
-    refs: tuple[str | Path, ...] = ()
-    """reference images: each one a look, the photo recoloured after its colours (any size)"""
-    presets: tuple[str, ...] = ()
-    """built-in looks (timelapse.transfer.PRESETS): dawn, golden-hour, dusk, night, overcast, autumn"""
-    transfer: str = "linear"
-    """colour transfer of --ref looks (timelapse.transfer.TRANSFER_METHODS)"""
+    refs: tuple[str | Path, ...] = setting((), flag="--ref", repeat=True, metavar="IMAGE")
+    """a look: the photo recoloured after this image's colours (any size; repeatable)"""
+    presets: tuple[str, ...] = setting((), flag="--preset", repeat=True, metavar="NAME")
+    """a built-in look (listed at the end of --help; repeatable)"""
+    transfer: str = setting("linear", choices=TRANSFER_METHODS)
+    """colour transfer for --ref looks (linear: POT's Gaussian optimal-transport map)"""
     seconds_per_look: float = 4.0
-    """seconds of video per look (hold + cross-fade to the next)"""
+    """video seconds per look (hold + cross-fade to the next)"""
     hold: float = 1.0
-    """seconds each look is shown unblended before fading to the next"""
-    size: tuple[int, int] | None = None
+    """seconds a look is shown before fading to the next"""
+    size: tuple[int, int] | None = setting(None, parse=parse_size, metavar="WxH")
     """video size (default: the photo's, longest side at most 1920)"""
     fps: float = 30.0
+    """frames per second (at most 120)"""
     budget_seconds: float = 30.0
     """parameter search time per look"""
     max_evals: int | None = None
-    """also stop each look's search after this many evaluations (reproducible runs)"""
+    """also stop each search after this many evaluations (reproducible runs)"""
     seed: int = 0
-    """seed of the searches, the colour transfer's samples and the waves"""
-    mask: str | Path | None = None
-    """your own water mask instead of the network's"""
-    video: bool = True
+    """seed of the searches, the transfer's samples and the waves"""
+    textures: str = setting("map", choices=TEXTURE_MODES)
+    """each look's reflection texture: map (the photo's texture through the look's colour map, one
+    network run, the same reflections in every look) or network (the network on each look's
+    recoloured photo, as the paper; one run per look)"""
+    mask: str | Path | None = setting(None, metavar="FILE")
+    """your own water mask (white = water) instead of the network's"""
+    video: bool = setting(True, flag="--no-video")
     """render timelapse.mp4"""
-    viewer: bool = True
+    viewer: bool = setting(True, flag="--no-viewer")
     """write viewer.html"""
-    segment_max_edge: int | None = None
+    segment_max_edge: int | None = setting(None, experimental=True)
     """segmentation's finest level (default: segment's own); smaller is faster"""
-    reflect_work_size: int | None = None
+    reflect_work_size: int | None = setting(None, experimental=True)
     """reflection network's working size (default: reflect's own)"""
-    textures: str = "map"
-    """each look's reflection texture: 'map' (look 0's texture through the look's own colour map:
-    one network run, the same structure in every look) or 'network' (the network run on each
-    look's recoloured photo, as the paper does)"""
     resume: bool = False
+    """continue an earlier run in OUT, keeping finished looks"""
     force: bool = False
+    """start over in an existing OUT"""
 
     def looks(self) -> list["Look"]:
         from .transfer import resolve_preset
@@ -116,11 +122,11 @@ class TimelapseSettings:
             raise InputError(
                 f"{n} looks: a time-lapse has at most {MAX_LOOKS} (each look is a {self.budget_seconds:g}-s fit and "
                 f"a photo and a texture in the viewer); make several time-lapses of fewer looks")
-        if self.transfer not in _transfer_methods():
-            raise InputError(f"unknown colour transfer {self.transfer!r}; use one of {', '.join(_transfer_methods())}")
+        if self.transfer not in TRANSFER_METHODS:
+            raise InputError(f"unknown colour transfer {self.transfer!r}; use one of {', '.join(TRANSFER_METHODS)}")
         if not self.budget_seconds > 0:
             raise InputError("--budget-seconds must be positive")
-        from ..render.video import check_rate  # lazily: the renderer pulls numba
+        from ..render.settings import check_rate
         check_rate(self.seconds_per_look, self.fps, "--seconds-per-look")
         if not 0 <= self.hold < self.seconds_per_look:
             raise InputError(f"--hold must be at least 0 and less than --seconds-per-look ({self.seconds_per_look:g})")
@@ -131,12 +137,6 @@ class TimelapseSettings:
         if self.mask and not Path(self.mask).is_file():
             raise InputError(f"mask not found: {self.mask}")
         return looks
-
-
-def _transfer_methods() -> tuple[str, ...]:
-    from .transfer import TRANSFER_METHODS
-
-    return TRANSFER_METHODS
 
 
 @dataclass(frozen=True)
@@ -225,12 +225,9 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
     photo, out = Path(photo), Path(out)
     looks = s.validate()
     refs = {str(r): load_reference(r) for r in s.refs}  # every reference read (and refused) first
-    if out.exists() and not out.is_dir():
-        raise InputError(f"output {out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (s.force or s.resume):
-        raise InputError(f"{out} is not empty; pass --resume to continue the run there or --force to start over")
+    check_out(out, force=s.force, resume=s.resume, mask=s.mask)
     if s.size is not None:
-        from ..render.video import parse_size
+        from ..render.settings import parse_size
 
         parse_size(f"{s.size[0]}x{s.size[1]}")
     times: dict[str, float] = {}
@@ -253,7 +250,7 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
         times["median"] = time.perf_counter() - t
         say(f"  median geometry: " + ", ".join(f"{k} {v:.3g}" for k, v in med.items()))
         if s.video:
-            from ..render.timelapse import TimelapseVideoSettings, render_timelapse
+            from .video import TimelapseVideoSettings, render_timelapse
 
             t = time.perf_counter()
             video = scene.file(TIMELAPSE_VIDEO_FILE)
@@ -284,19 +281,12 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
 def _base_scene(photo: Path, out: Path, s: TimelapseSettings, say, times):
     """The scene folder with the photo and its water mask (look 0's texture comes with its fit)."""
     from ..masks import check_water
-    from ..scene import Scene, create_scene
+    from ..scene import Scene
     from ..segment import SegmentSettings, segment_scene
 
     t = time.perf_counter()
     say(f"[scene] {photo}")
-    if s.resume and Scene.is_scene(out):
-        scene = Scene.open(out)
-        if not scene.holds_photo(photo):
-            raise InputError(f"--resume: {out} holds the scene of another photo ({scene.meta['photo'].get('source')}); "
-                             "give that photo, or --force to start over with this one")
-        say("  kept the existing scene")
-    else:
-        scene = create_scene(photo, out, force=True)  # --force: the old scene's outputs and looks go with it
+    scene = scene_for_photo(photo, out, resume=s.resume, say=say)  # a new one: the old looks go too
     times["scene"] = time.perf_counter() - t
     t = time.perf_counter()
     say("[segment] finding the water (once: every look shares the mask)" if not s.mask else f"[segment] your mask {s.mask}")

@@ -8,8 +8,14 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from ..options import add_options, from_args
+from ..segment.settings import SegmentSettings
 
 __all__ = ["register", "run"]
+
+#: {subcommand: (the settings classes whose fields are its options, its other arguments: which
+#: photo or scene, where it goes, a mask made elsewhere, how verbose)}
+OPTIONS = {"segment": ((SegmentSettings,), ("input", "out", "mask", "force", "quiet"))}
 
 
 def register(subparsers) -> None:
@@ -25,21 +31,8 @@ def register(subparsers) -> None:
     p.add_argument("input", metavar="PHOTO|SCENE", help="a photo, or an existing scene folder")
     p.add_argument("-o", "--out", metavar="DIR", help="scene folder to write (default: the scene given as input)")
     p.add_argument("--mask", metavar="FILE", help="use this mask (white = water, photo-sized) instead of the network")
-    p.add_argument("--weights", metavar="FILE", help="segmentation weights (safetensors) to use instead of the shipped ones")
     p.add_argument("--force", action="store_true", help="replace an existing scene in DIR")
-    p.add_argument("--no-sheet", action="store_true", help="do not write the contact sheet mask_sheet.jpg")
-    p.add_argument("--max-edge", type=int, default=2048, metavar="PX",
-                   help="longest edge of the finest pyramid level (default 2048; smaller is faster)")
-    p.add_argument("--batch", type=int, default=4, metavar="N", help="patches per network call (default 4)")
-    p.add_argument("--min-changed", type=int, default=1, metavar="PX",
-                   help="re-segment a patch only if at least PX of its pixels changed by more than 0.2 at the "
-                        "previous level (default 1, the paper's rule; larger is faster)")
-    p.add_argument("--water", action="append", default=[], metavar="X,Y",
-                   help="hint: this pixel of the photo (x to the right, y down) is water; the mask is refined "
-                        "around it (repeatable). On a scene that has a mask, that mask is refined")
-    p.add_argument("--land", action="append", default=[], metavar="X,Y", help="hint: this pixel is not water (repeatable)")
-    p.add_argument("--scribble", metavar="PNG",
-                   help="hints painted on a photo-sized PNG: blue = water, red = land, other pixels no hint")
+    add_options(p, SegmentSettings)
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=run)
 
@@ -62,18 +55,14 @@ def _open_or_create(args):
 
 
 def run(args: argparse.Namespace) -> int:
-    from .stage import SegmentSettings, segment_scene
+    from ..segment.hints import photo_size
+    from ..segment.stage import segment_scene
 
     say = (lambda *_: None) if args.quiet else (lambda m: print(m, file=sys.stderr))
     if args.mask and not Path(args.mask).is_file():
         raise InputError(f"mask not found: {args.mask}")
-    from .hints import Hints, photo_size
-
-    hints = Hints.from_strings(args.water, args.land, args.scribble)
-    settings = SegmentSettings(max_edge=args.max_edge, batch=args.batch, min_changed=args.min_changed,
-                               weights=args.weights, sheet=not args.no_sheet,
-                               water=hints.water, land=hints.land, scribble=hints.scribble)
-    settings.validate()
+    settings = from_args(SegmentSettings, args)
+    hints = settings.hints()
     src = Path(args.input)
     if hints and src.is_file() and args.out:
         hints.validate(photo_size(src))  # before the new scene folder is made

@@ -21,11 +21,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ._guard import run_guard
+from ._guard import check_out, run_guard, scene_for_photo
 from .errors import InputError
+from .fit.settings import DEFAULT_BUDGET_SECONDS
+from .options import setting
+from .render.settings import parse_size
 from .masks import check_water
-from .scene import (FIT_BEST_FILE, FIT_STATE_FILE, MASK_FILE, REFLECTION_FILE, SCENE_FILE, SUMMARY_FILES, VIDEO_FILE,
-                    VIEWER_FILE, Scene, create_scene)
+from .scene import FIT_BEST_FILE, FIT_STATE_FILE, SCENE_FILE, SUMMARY_FILES, VIDEO_FILE, VIEWER_FILE, Scene
 
 __all__ = ["AnimateSettings", "AnimateOutput", "animate", "example_photo", "EXAMPLE", "STAGES"]
 
@@ -42,35 +44,42 @@ def example_photo() -> Path:
         return Path(f)
 
 
+def _parse_balls(texts) -> tuple:
+    from .render.balls import parse_ball
+
+    return tuple(parse_ball(t) for t in texts)
+
+
 @dataclass(frozen=True)
 class AnimateSettings:
-    """The run's settings (the defaults are `stillwave animate`'s); each stage's other settings
-    are its own defaults."""
+    """The run's settings (the defaults are `stillwave animate`'s and define its options); each
+    stage's other settings are its own defaults. Checked by :func:`animate` when it starts."""
 
-    mask: str | Path | None = None
-    """the user's own water mask (white = water) instead of the network's"""
+    mask: str | Path | None = setting(None, metavar="FILE")
+    """your own water mask (white = water) instead of the network's"""
     seed: int = 0
     """seed of the search and the waves"""
-    budget_seconds: float = 60.0
+    budget_seconds: float = DEFAULT_BUDGET_SECONDS
     """time for the parameter search"""
     max_evals: int | None = None
     """also stop the search after this many evaluations (reproducible runs)"""
-    size: tuple[int, int] | None = None
+    size: tuple[int, int] | None = setting(None, parse=parse_size, metavar="WxH")
     """video size (default: the photo's, longest side at most 1920)"""
     seconds: float = 8.0
     """loop length"""
     fps: float = 30.0
-    """frames per second"""
-    sets: tuple[str, ...] = ()
-    """NAME=VALUE edits of the fitted parameters before rendering"""
-    balls: tuple = ()
-    """beach balls (render.balls.Ball) on the water of the loop and the viewer, stored in scene.json"""
-    viewer: bool = True
-    """also write viewer.html"""
+    """frames per second (at most 120)"""
+    sets: tuple[str, ...] = setting((), flag="--set", repeat=True, metavar="NAME=VALUE")
+    """edit a fitted parameter before rendering (repeatable)"""
+    balls: tuple = setting((), flag="--ball", repeat=True, parse=_parse_balls, metavar="U,V[,RADIUS[,COLOUR]]")
+    """a beach ball floating on the water at photo point U,V (0..1, on the water), RADIUS metres
+    (default 0.5), COLOUR #rrggbb or a name (default #e8312a); repeatable; stored in scene.json"""
+    viewer: bool = setting(True, flag="--no-viewer")
+    """write viewer.html"""
     resume: bool = False
-    """continue an earlier run in the folder, skipping completed stages"""
+    """continue an earlier run in OUT, skipping completed stages"""
     force: bool = False
-    """start over in an existing folder"""
+    """start over in an existing OUT"""
 
 
 @dataclass(frozen=True)
@@ -102,30 +111,16 @@ def _store_balls(scene: Scene, balls, params) -> None:
     scene.set_balls(balls)
 
 
-def _newer(out: Path, *inputs: Path) -> bool:
-    """Whether ``out`` exists and was written after every one of ``inputs`` that exists (what
-    `--resume` asks of a stage's output before keeping it, as make does)."""
-    if not out.is_file():
-        return False
-    t = out.stat().st_mtime_ns
-    return all(t >= f.stat().st_mtime_ns for f in inputs if f.is_file())
+@dataclass(frozen=True)
+class _Step:
+    """One stage of the run: what it does (the banner), whether its output is current (kept by
+    --resume), what it keeps, and how it runs."""
 
-
-def _video_ok(path: Path, n_frames: int, size: tuple[int, int] | None) -> bool:
-    """A complete loop: it opens, has the expected number of frames and size."""
-    if not path.is_file() or path.stat().st_size == 0:
-        return False
-    try:
-        import imageio_ffmpeg
-
-        gen = imageio_ffmpeg.read_frames(str(path))
-        meta = gen.__next__()
-        n = sum(1 for _ in gen)
-        if size is not None and tuple(meta["size"]) != tuple(size):
-            return False
-        return n == n_frames
-    except Exception:
-        return False
+    name: str
+    what: str
+    current: Callable[[], bool]
+    kept: str
+    run: Callable[[], None]
 
 
 def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = AnimateSettings(), *,
@@ -142,21 +137,12 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
     s = settings
     say = progress or (lambda _m: None)
     photo, out = Path(photo), Path(out)
-    if s.force and s.resume:
-        raise InputError("--force and --resume are exclusive")
-    if s.mask and not Path(s.mask).is_file():
-        raise InputError(f"mask not found: {s.mask}")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"output {out} exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (s.force or s.resume):
-        raise InputError(f"{out} is not empty; pass --resume to continue the run there or --force to start over")
+    check_out(out, force=s.force, resume=s.resume, mask=s.mask)
     if not s.budget_seconds > 0:
         raise InputError("--budget-seconds must be positive")
-    from .render.video import check_rate  # lazily: the renderer pulls numba
+    from .render.settings import check_rate
     check_rate(s.seconds, s.fps)
     if s.size is not None:
-        from .render.video import parse_size
-
         parse_size(f"{s.size[0]}x{s.size[1]}")  # the same bounds as --size
     parse_set_args(list(s.sets), Params())  # a misspelt --set is refused now, not after the fit
     from .fit import FitSettings
@@ -172,34 +158,24 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
     t_all = time.perf_counter()
     with run_guard(out, interrupted=f"interrupted; finished stages are kept in {out}; rerun with --resume to continue") \
             as guard:
-        # 1. the scene folder
         banner("scene", str(photo))
         t = time.perf_counter()
-        # `--resume` keeps a stage's output only when it is newer than what it was made from (as
-        # make does): after `stillwave segment DIR --water X,Y`, the texture, fit and video are redone
-        redo = False
-        if s.resume and Scene.is_scene(out):
-            scene = Scene.open(out)
-            if not scene.holds_photo(photo):
-                raise InputError(f"--resume: {out} holds the scene of another photo ({scene.meta['photo'].get('source')}); "
-                                 "give that photo, or --force to start over with this one")
-            say("  kept the existing scene")
-        else:
-            scene = create_scene(photo, out, force=True)  # --force: the old scene's outputs go with it
+        scene = scene_for_photo(photo, out, resume=s.resume, say=say)
         times["scene"] = time.perf_counter() - t
         size = tuple(s.size) if s.size else default_size(scene.size)
         n_frames = len(loop_times(s.seconds, s.fps))
 
-        # 2. water mask
         banner("segment", "finding the water" if not s.mask else f"your mask {s.mask}")
         t = time.perf_counter()
-        if s.resume and scene.has("mask") and not s.mask:
-            say("  kept mask.png")
-        else:
+        # `--resume` keeps a stage's output only when it is newer than what it was made from (as
+        # make does): after `stillwave segment DIR --water X,Y`, the texture, fit and video are redone
+        redo = not (s.resume and scene.has("mask") and not s.mask)
+        if redo:
             from .segment import segment_scene
 
             segment_scene(scene, mask=s.mask, progress=say)
-            redo = True
+        else:
+            say("  kept mask.png")
         times["segment"] = time.perf_counter() - t
         scene = Scene.open(out)
         check_water(scene.mask(), what="your mask" if s.mask else "the photo", hint="" if s.mask else None)
@@ -209,52 +185,26 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
             check_balls_on_water(s.balls, scene.mask())
         guard.keep()  # from here on a late refusal keeps the finished stages for --resume
 
-        # 3. reflection texture
-        banner("reflect", "predicting the reflection texture")
-        t = time.perf_counter()
-        if s.resume and not redo and scene.has("reflection") and _newer(scene.file(REFLECTION_FILE),
-                                                                          scene.file(MASK_FILE)):
-            say("  kept reflection.png")
-        else:
+        def reflect() -> None:
             from .reflect import reflect_scene
 
-            redo = True
             r = reflect_scene(scene)
             say(f"  wrote {r.reflection} ({r.size[0]}x{r.size[1]}, {r.seconds:.1f} s)")
-        times["reflect"] = time.perf_counter() - t
-        scene = Scene.open(out)
 
-        # 4. parameters
-        banner("fit", f"estimating the parameters ({s.budget_seconds:g} s)")
-        t = time.perf_counter()
-        if s.resume and not redo and scene.fit_done() and _newer(scene.file(FIT_BEST_FILE), scene.file(MASK_FILE),
-                                                                  scene.file(REFLECTION_FILE)):
-            say("  kept the fitted parameters")
-        else:
+        def fit() -> None:
             from .fit import FitInterrupted, fit_scene
 
-            stale = s.resume and redo
-            redo = True
-
+            # a fit interrupted before an earlier stage was redone does not continue
+            resume = s.resume and not redo and scene.file(FIT_STATE_FILE).is_file()
             try:
-                fit_scene(scene, dataclasses.replace(fit_settings, resume=s.resume and not stale
-                                                     and scene.file(FIT_STATE_FILE).is_file()))
+                fit_scene(scene, dataclasses.replace(fit_settings, resume=resume))
             except FitInterrupted:
                 raise KeyboardInterrupt from None
-        times["fit"] = time.perf_counter() - t
-        scene = Scene.open(out)
 
-        # 5. the loop
-        from .render import VideoSettings, render_video
-        from .render.output import scene_params
+        def render() -> None:
+            from .render import VideoSettings, render_video
+            from .render.output import scene_params
 
-        video = scene.file(VIDEO_FILE)
-        banner("render", f"{size[0]}x{size[1]}, {n_frames} frames -> {video}")
-        t = time.perf_counter()
-        if (s.resume and not redo and not s.sets and not s.balls and _newer(video, scene.file(FIT_BEST_FILE))
-                and _video_ok(video, n_frames, size)):
-            say("  kept loop.mp4")
-        else:
             if not scene.params():
                 say("note: no fitted parameters in the scene (run `stillwave fit`); using the defaults")
             params = parse_set_args(list(s.sets), scene_params(scene, 0))
@@ -262,16 +212,38 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
                 _store_balls(scene, s.balls, params)
             render_video(scene, video, VideoSettings(size=size, seconds=s.seconds, fps=s.fps, seed=s.seed),
                          params=params, progress=progress is not None, notify=say)
-        times["render"] = time.perf_counter() - t
 
-        # 6. the viewer
-        if s.viewer:
+        def video_current() -> bool:
+            from . import render
+
+            return not s.sets and not s.balls and render.video_is_current(video, n_frames, size, scene.file(FIT_BEST_FILE))
+
+        def view() -> None:
             from .viewer import build_viewer
 
-            banner("view", f"writing {scene.file(VIEWER_FILE)}")
-            t = time.perf_counter()
             build_viewer(scene, scene.file(VIEWER_FILE))
-            times["view"] = time.perf_counter() - t
+
+        from .fit.stage import fit_is_current
+        from .reflect.stage import reflection_is_current
+
+        video = scene.file(VIDEO_FILE)
+        steps = [_Step("reflect", "predicting the reflection texture", lambda: reflection_is_current(scene),
+                       "reflection.png", reflect),
+                 _Step("fit", f"estimating the parameters ({s.budget_seconds:g} s)", lambda: fit_is_current(scene),
+                       "the fitted parameters", fit),
+                 _Step("render", f"{size[0]}x{size[1]}, {n_frames} frames -> {video}", video_current, "loop.mp4", render)]
+        if s.viewer:
+            steps.append(_Step("view", f"writing {scene.file(VIEWER_FILE)}", lambda: False, "", view))
+        for step in steps:
+            banner(step.name, step.what)
+            t = time.perf_counter()
+            if s.resume and not redo and step.current():
+                say(f"  kept {step.kept}")
+            else:
+                step.run()
+                redo = True
+            times[step.name] = time.perf_counter() - t
+            scene = Scene.open(out)
 
     scene = Scene.open(out)
     files = tuple(f for f in (SCENE_FILE, scene.path("photo").name, *SUMMARY_FILES) if scene.file(f).is_file())

@@ -1,7 +1,7 @@
 """The time-lapse loop: one geometry, the looks' photos, textures, water colours and SH light
 cross-faded in turn while the waves keep moving (paper §6, Fig. 9b; docs/TIMELAPSE.md).
 
-    from stillwave.render.timelapse import render_timelapse, TimelapseVideoSettings
+    from stillwave.timelapse.video import render_timelapse, TimelapseVideoSettings
     render_timelapse(scene, "lake/timelapse.mp4", TimelapseVideoSettings(seconds_per_look=4, hold=1))
 
 The video is ``n_looks * seconds_per_look`` long; look i is shown alone for ``hold`` seconds, then
@@ -21,11 +21,12 @@ import numba as nb
 import numpy as np
 
 from ..errors import InputError
+from ..render import RenderSettings, SceneImages, render_frame
+from ..render.frames import _backdrop
+from ..render.settings import check_rate
+from ..render.video import (VIDEO_FORMATS, default_size, fit_window, images_for_output, loop_times, parallel_frames,
+                            write_video)
 from ..scene import Scene, as_scene
-from . import RenderSettings, SceneImages, render_frame
-from .frames import _backdrop
-from .video import (VIDEO_FORMATS, check_rate, default_size, fit_window, images_for_output, loop_times, parallel_frames,
-                    write_video)
 
 __all__ = ["TimelapseVideoSettings", "render_timelapse", "look_weights", "look_images", "render_look_still"]
 
@@ -69,7 +70,7 @@ def look_images(scene: Scene, index: int) -> SceneImages:
 def render_look_still(scene: Scene | str | Path, index: int, out: str | Path, *, size: tuple[int, int] | None = None,
                       t: float = 0.0, seed: int = 0, seconds: float = 8.0) -> Path:
     """A still (.png) of look ``index`` with its own photo, texture and parameter set."""
-    from .video import write_still
+    from ..render.video import write_still
 
     scene = as_scene(scene)
     params = scene.params()[index]
@@ -121,7 +122,7 @@ def _looks_for_output(scene: Scene, n: int, size: tuple[int, int], window) -> li
     the looks share it."""
     import cv2
 
-    from .video import output_resolution
+    from ..render.video import output_resolution
 
     res = output_resolution(scene.size, size, window)
 

@@ -8,7 +8,12 @@ import sys
 import threading
 
 from ..errors import InputError
-from .build import ViewerSettings, build_viewer, build_viewer_from_scene
+from ..options import add_options, from_args
+from ..viewer.build import ViewerSettings, build_viewer, build_viewer_from_scene
+
+#: {subcommand: (the settings classes whose fields are its options, its other arguments)};
+#: the other arguments say which scene, where the page goes, with which parameters.
+OPTIONS = {"view": ((ViewerSettings,), ("scene", "output", "serve", "port", "params", "set"))}
 
 #: --serve binds this address only: the page is never exposed beyond this machine.
 SERVE_HOST = "127.0.0.1"
@@ -29,17 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", metavar="HTML", help="output file (default: DIR/viewer.html)")
     p.add_argument("--serve", action="store_true", help="serve the page on 127.0.0.1 instead of writing it (Ctrl-C stops)")
     p.add_argument("--port", type=int, default=8000, help="port for --serve (default 8000; 0 picks a free one)")
-    d = ViewerSettings()
-    p.add_argument("--grid", type=int, default=d.grid, help=f"FFT grid per side, power of two (default {d.grid})")
-    p.add_argument("--spectrum", choices=("elfouhaily", "phillips"), default=d.spectrum, help="wave spectrum")
-    p.add_argument("--seed", type=int, default=d.seed, help="wave phase seed (default 0)")
-    p.add_argument("--loop-seconds", type=float, default=d.loop_seconds, help="loop period T in seconds (default 8)")
-    p.add_argument("--march-steps", type=int, default=d.march_steps, help="reflection march steps (default 32)")
-    p.add_argument("--fresnel", choices=("dielectric", "schlick"), default=d.fresnel, help="Fresnel term")
-    p.add_argument("--mode", choices=("precomputed", "full"), default=d.mode,
-                   help="reflection: precomputed collisions (supplemental optimisation) or the full per-pixel march")
-    p.add_argument("--max-size", type=int, default=d.max_size,
-                   help=f"longest side of the images inlined in the page; larger scenes are downscaled (default {d.max_size})")
+    add_options(p, ViewerSettings)
     p.add_argument("--params", metavar="P.json",
                    help="parameter set(s) to start from (our format or the authors' demo format) instead of the scene's")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -48,11 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    settings = ViewerSettings(
-        grid=args.grid, spectrum=args.spectrum, seed=args.seed, loop_seconds=args.loop_seconds,
-        march_steps=args.march_steps, fresnel=args.fresnel, mode=args.mode, max_size=args.max_size,
-    )
-    settings.validate()
+    settings = from_args(ViewerSettings, args)
     params = None
     if args.params or args.set:
         from ..params import Params, load_params_file, parse_set_args
