@@ -59,7 +59,7 @@ def timed(fn, *, warmup: int = 1, runs: int = 5) -> dict:
     }
 
 
-#: the fewest runs behind any figure a bench reports (issue 18: no single-run or median-of-2 figures)
+#: the fewest runs behind any figure a bench reports (no single-run or median-of-2 figures)
 MIN_RUNS = 3
 
 

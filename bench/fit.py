@@ -1,11 +1,11 @@
-"""Benchmark of the parameter search (issue 3): energy variants, optimisers, the paper's cuckoo search.
+"""Benchmark of the parameter search: energy variants, optimisers, the paper's cuckoo search.
 
     python -m bench.fit [--stage all|variants|fit|default|cuckoo|report] [--budget 60] [--quick]
 
 ``--stage default`` runs only the default optimiser (60 s per scene, all scenes, 3 seeds) and prints
 the summary with the cuckoo references: the run that checks the targets.
 
-Fairness rules (issue 18):
+Fairness rules:
 - references (the truth's energy, the cuckoo runs) are keyed on the sha256 of the code and data
   they depend on (renderer, energy, DISTS, histogram, colour solve, parameters, the DISTS weights,
   the scene's images: ``reference_key``) and are recomputed, or left out of the summary, when the
@@ -235,7 +235,7 @@ def stage_variants(scenes, backbone, n_cand: int, n_speed: int) -> dict:
         e = Energy(im0, v, backbone=backbone)
         e.render_solved(ps[:2])
         walls, cpus, givens = [], [], []
-        for _ in range(3):  # 3 runs: the median and the spread (issue 18)
+        for _ in range(3):  # 3 runs: the median and the spread
             t = time.perf_counter()
             c = time.process_time()
             fr, _ = e.render_solved(ps)

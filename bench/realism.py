@@ -1,4 +1,4 @@
-"""Does the fitted water look like the photo? The paper's own scenes as the yardstick (issue 13).
+"""Does the fitted water look like the photo? The paper's own scenes as the yardstick.
 
 For every scene of ../shared/authors-demo (first parameter set; skipped, saying so, when the
 folder is absent):

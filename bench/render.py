@@ -2,13 +2,13 @@
 
     python -m bench.render            # prints one JSON object as its last line
 
-search_frames_per_s (the headline, issue 18): candidates per second through the search's real
+search_frames_per_s (the headline): candidates per second through the search's real
   path, fit.energy.Energy.render_solved (shading components, least-squares colour solve, shaded
   frame) at the search phase's real size and grid: VARIANTS["cheap"] (128x128, FFT grid 128),
   in batches of the default optimiser's population (DE, 20). search_frames_per_s_final: the same
   for the refinement that ends the search (VARIANTS["full-bf16"]: 256x256, grid 128, JADE's 12).
   Both with the scene images Energy itself derives (fit.energy._fit_resolution) from a 768x480
-  photo. render_batch_frames_per_s_256 (was the headline until issue 18): render_batch with given
+  photo. render_batch_frames_per_s_256: render_batch with given
   colours at 256x256, 64 per call, which the search never runs; also at grid 256 and with the
   images at 768x480. bench_scene says which scene each figure used (the shared photo
   plasma-summer_1am.jpg, or a synthetic fallback where ../shared is absent).
@@ -82,7 +82,7 @@ def bench_search(batch: int = 64) -> dict:
         out[f"search_settings{key}"] = {"variant": name, "size": v.size, "grid": v.grid, "march_steps": v.march_steps,
                                         "batch": n, "path": "Energy.render_solved (components + colour solve + shade)",
                                         "images": list(e.images.size) if hasattr(e, "images") else None}
-    # render_batch with given colours at 256x256 (the headline before issue 18: not what the search runs)
+    # render_batch with given colours at 256x256 (not what the search runs)
     v = VARIANTS["full"]
     search_images = _fit_resolution(photo_images, window, v.size)
     out["render_batch_settings"] = {"grid": v.grid, "march_steps": v.march_steps, "images": list(search_images.size),
@@ -116,7 +116,7 @@ BENCH_BALLS = ((0.3, 0.8, 0.6, "#e8312a"), (0.55, 0.75, 0.5, "#ffcc00"), (0.7, 0
 
 
 def bench_video_balls() -> dict:
-    """video_frame_s_1080p with 4 balls (issue 17: target <= 1.3 x the figure without), measured
+    """video_frame_s_1080p with 4 balls (target <= 1.3 x the figure without), measured
     interleaved with the plain frame (the same warm-up, the same runs), so both see the same load."""
     from stillwave.params import Params
     from stillwave.render import Ball, RenderSettings, render_frame

@@ -1,4 +1,4 @@
-"""Benchmark of `stillwave timelapse` (issue 16): 4 looks of a 1920x1080 photo, 30-s fits each.
+"""Benchmark of `stillwave timelapse`: 4 looks of a 1920x1080 photo, 30-s fits each.
 
     python -m bench.timelapse [--runs 3] [--budget-seconds 30] [--warmup 1]   # one JSON object as its last line
 

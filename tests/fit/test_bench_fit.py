@@ -1,4 +1,4 @@
-"""bench/fit.py's fairness rules (issue 18): one start that is no scene's truth, references keyed
+"""bench/fit.py's fairness rules: one start that is no scene's truth, references keyed
 on what they depend on."""
 
 from __future__ import annotations

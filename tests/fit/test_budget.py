@@ -1,4 +1,4 @@
-"""Issue 13: the fit ends within its budget, set-up included (no minimum search time beyond it)."""
+"""The fit ends within its budget, set-up included (no minimum search time beyond it)."""
 
 import math
 import time

@@ -1,4 +1,4 @@
-"""Issue 13: the soft camera prior (lens fov, EXIF 35-mm equivalent, height and pitch) and the
+"""The soft camera prior (lens fov, EXIF 35-mm equivalent, height and pitch) and the
 final decision over several views of the sea."""
 
 import math

@@ -99,7 +99,7 @@ def test_interrupted_fit_keeps_best(scene_dir, tmp_path, capsys):
     assert p == Params.from_dict(st["best"])
     assert b"--resume" in err
     assert not Scene.open(scene_dir).fit_done()  # the previous fit's summary is gone (review B5)
-    # the saved energy is the saved parameters' (a bound that can fail, issue 18): the search's
+    # the saved energy is the saved parameters' (a bound that can fail): the search's
     # energy of st["best"], no worse than the start's (Params(), which the search evaluates first)
     assert st["variant"] == "cheap"  # two seconds into a 120 s fit: the refinement has not begun
     pf = tmp_path / "best.json"

@@ -45,7 +45,7 @@ def synth_large():
 
 
 def test_truth_beats_its_neighbours_and_other_waves(synth_large, backbone):
-    # what "near zero" must mean to be able to fail (issue 18): the truth with its own waves well
+    # what "near zero" must mean to be able to fail: the truth with its own waves well
     # under the truth with other waves (measured 0.071 vs 0.259), and under a 1 degree error in the
     # camera's angle (0.126) or 10% in the wind (0.166); < 0.2 alone would accept other waves
     def energy(seed):

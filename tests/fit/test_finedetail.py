@@ -1,4 +1,4 @@
-"""The detail term at the shown scale (fit/finedetail.py, issue 13)."""
+"""The detail term at the shown scale (fit/finedetail.py)."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Issue 13: the search box, the horizon prior, the FFT-grid override and the detail term."""
+"""The search box, the horizon prior, the FFT-grid override and the detail term."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Several separate water bodies in one photo (issue 15): a lake and a pond keep their own mask
+"""Several separate water bodies in one photo: a lake and a pond keep their own mask
 components through the segmentation (nothing keeps only the largest), and the renderer animates
 both: one water plane and one parameter set for all of them, each body's walls (the land just
 above it in its column) reflected in it."""

@@ -1,4 +1,4 @@
-"""A seeded two-look time-lapse at a tiny size, end to end (issue 16): one mask, a texture and a
+"""A seeded two-look time-lapse at a tiny size, end to end: one mask, a texture and a
 fit per look, the median geometry in every set, per-look colours, the demo-format list, the
 cross-faded loop and the viewer with both sets."""
 

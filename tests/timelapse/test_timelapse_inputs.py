@@ -1,4 +1,4 @@
-"""stillwave timelapse: bad input is refused before anything is written (issue 16), and the
+"""stillwave timelapse: bad input is refused before anything is written, and the
 colour transfer / cross-fade pieces."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The viewer's beach balls against the offline renderer's (render.balls, issue 17): the same model.
+"""The viewer's beach balls against the offline renderer's (render.balls): the same model.
 
 A frame with two balls (one near the camera, one farther; both reflected and seen through the
 water) in the full-march mode at t = 1.3 s against render_frame(balls=...), over the water and the

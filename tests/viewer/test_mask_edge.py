@@ -1,4 +1,4 @@
-"""The viewer's mask-edge overlay (issue 15): an outline of the water mask over the frame, so a
+"""The viewer's mask-edge overlay: an outline of the water mask over the frame, so a
 user sees what to fix with `stillwave segment --water / --land`. Headless chromium, as the other
 browser tests; the expected edge is computed here in numpy from the mask, independently of the page."""
 
