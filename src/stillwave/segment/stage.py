@@ -142,6 +142,10 @@ def segment_scene(scene: Scene | str | Path, settings: SegmentSettings = Segment
         if settings.sheet:
             sheet = _write_sheet(scene, photo, mask_out)
     check_water(mask_out)  # before set_mask: a later stage must not trust an empty mask
+    if not (hints and (hints.water or hints.scribble is not None)):  # a person says where the water is
+        from .scenecheck import check_water_scene
+
+        check_water_scene(photo, mask_out, net)
     scene.set_mask(mask_out, source=source)
     scene.record("segment", weights=str(settings.weights or WATER_WEIGHTS.name), levels=res.levels,
                  patches=res.patches, seconds=round(time.perf_counter() - t0, 2),
