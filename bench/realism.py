@@ -15,8 +15,11 @@ each camera (and the open-water row the horizon prior aims at, fit/priors.py), a
 ../shared/tools/realism_judge.py for each still. A contact sheet photo | reference | fitted
 | automatic per scene goes to --out (default bench/results/realism/, git-ignored: these images
 are the authors' and must never be committed). The last line is JSON with per-scene and mean
-figures, the issue's targets per scene (``targets_met``), the load average and the fits' CPU
-seconds (on a loaded machine compare variants with --max-evals, not with the budget).
+figures, the fitted still's targets per scene (``targets_met``: detail, tone, horizon against the
+authors' still), the automatic still's (``auto_targets_met``: aniso_ratio >= half the authors'
+still's, |log grad_ratio| <= max(|log the reference's|, log 1.25), lowpass >= the reference's
+- 0.05), the load average and the fits' CPU seconds (on a loaded machine compare variants with
+--max-evals, not with the budget).
 
     python -m bench.realism [--scenes 1,8_1] [--budget 60] [--max-evals N] [--fit-args "..."]
                             [--max-side 1024] [--no-auto] [--out DIR] [--work DIR] [--tag NAME]
@@ -83,17 +86,24 @@ def _auto_stamp() -> dict:
     return out
 
 
-def _make_scene(d: Path, folder: Path, auto: bool) -> None:
+#: The inputs of a fit: (mask, texture), each the authors' or ours.
+INPUTS = {"authors": ("authors", "authors"), "auto": ("ours", "ours"), "our_mask": ("ours", "authors"),
+          "our_texture": ("authors", "ours")}
+
+
+def _make_scene(d: Path, folder: Path, inputs: str) -> None:
     """A fresh scene folder (no parameters: every fit starts from the defaults, as a user's first
-    does) with the authors' mask and texture, or (auto) with our own segment + reflect, made
-    in ``d``-src and reused while the code and weights that made them are unchanged (_auto_stamp)."""
+    does) with the mask and texture of ``inputs`` (INPUTS): the authors' or our own segment +
+    reflect, made in the scene's -auto-src folder and reused while the code and weights that made
+    them are unchanged (_auto_stamp)."""
     from stillwave.scene import MASK_FILE, REFLECTION_FILE
 
     args = ["scene", str(folder / "org1.jpg"), "-o", str(d), "--force"]
-    if not auto:
+    mask_from, texture_from = INPUTS[inputs]
+    if mask_from == texture_from == "authors":
         _sw(*args, "--mask", str(folder / "msk.png"), "--reflection", str(folder / "tex1.jpg"))
         return
-    src = d.with_name(d.name + "-src")
+    src = d.with_name(f"{folder.name}-auto-src")
     stamp = _auto_stamp()
     made = src / "made-by.json"
     kept = (src / MASK_FILE).is_file() and (src / REFLECTION_FILE).is_file() and made.is_file()
@@ -102,7 +112,9 @@ def _make_scene(d: Path, folder: Path, auto: bool) -> None:
         _sw("segment", str(src))
         _sw("reflect", str(src), *REFLECT_ARGS)
         made.write_text(json.dumps(stamp))
-    _sw(*args, "--mask", str(src / MASK_FILE), "--reflection", str(src / REFLECTION_FILE))
+    mask = src / MASK_FILE if mask_from == "ours" else folder / "msk.png"
+    texture = src / REFLECTION_FILE if texture_from == "ours" else folder / "tex1.jpg"
+    _sw(*args, "--mask", str(mask), "--reflection", str(texture))
 
 
 def _fit(d: Path, budget: float, max_evals: int | None, seed: int, extra: list[str]) -> dict:
@@ -194,7 +206,7 @@ def run_scene(name: str, args, judge, backbone) -> dict:
     ref = load_params_file(str(folder / "config.json"))[0]
     fit = _kept_fit(d_fit) if args.keep_fits else None
     if fit is None:
-        _make_scene(d_fit, folder, auto=False)
+        _make_scene(d_fit, folder, "authors")
         fit = _fit(d_fit, args.budget, args.max_evals, args.seed, shlex.split(args.fit_args))
     sc = Scene.open(d_fit)
     fitted = sc.params()[0]
@@ -213,7 +225,7 @@ def run_scene(name: str, args, judge, backbone) -> dict:
         d_auto = work / f"{name}-auto"
         row["auto_fit"] = _kept_fit(d_auto) if args.keep_fits else None
         if row["auto_fit"] is None:
-            _make_scene(d_auto, folder, auto=True)
+            _make_scene(d_auto, folder, "auto")
             row["auto_fit"] = _fit(d_auto, args.budget, args.max_evals, args.seed, shlex.split(args.fit_args))
         sa = Scene.open(d_auto)
         auto_p = sa.params()[0]
@@ -221,6 +233,18 @@ def run_scene(name: str, args, judge, backbone) -> dict:
         ai = ai.resized(w, h) if ai.size != (w, h) else ai
         stills["automatic"] = _still(ai, auto_p, (w, h), settings)
         row["auto_params"] = _geom(auto_p)
+    for inputs in ("our_mask", "our_texture") if args.cross else ():
+        # which input sends the fit astray: one of the two ours, the other the authors'
+        d_x = work / f"{name}-{inputs}"
+        row[f"{inputs}_fit"] = _kept_fit(d_x) if args.keep_fits else None
+        if row[f"{inputs}_fit"] is None:
+            _make_scene(d_x, folder, inputs)
+            row[f"{inputs}_fit"] = _fit(d_x, args.budget, args.max_evals, args.seed, shlex.split(args.fit_args))
+        sx = Scene.open(d_x)
+        px = sx.params()[0]
+        xi = SceneImages.from_arrays(sx.photo(), sx.mask(), sx.reflection())
+        stills[inputs] = _still(xi.resized(w, h) if xi.size != (w, h) else xi, px, (w, h), settings)
+        row[f"{inputs}_params"] = _geom(px)
     out = Path(args.out)
     tmp = out / "_tmp" / (args.tag or "untagged")  # runs with other tags may share --out
     tmp.mkdir(parents=True, exist_ok=True)
@@ -244,16 +268,26 @@ def run_scene(name: str, args, judge, backbone) -> dict:
         row["auto_horizon_row"] = round(_horizon_row(auto_p, h0), 1)
         row["auto_horizon_delta_frac"] = round((row["auto_horizon_row"] - row["ref_horizon_row"]) / h0, 4)
     tag = f"-{args.tag}" if args.tag else ""
-    labels = ["photo", "reference (authors' params)", f"fitted{tag}"] + (["automatic"] if auto_p is not None else [])
+    labels = ["photo", "reference (authors' params)", f"fitted{tag}"] + [
+        {"automatic": "automatic", "our_mask": "our mask, authors' texture",
+         "our_texture": "authors' mask, our texture"}[k] for k in stills if k not in ("reference", "fitted")]
     _sheet(out / f"{name}{tag}.png", [photo_small, *stills.values()], labels)
     jr, jf = row["judge_reference"], row["judge_fitted"]
     row["ref_grad_ratio"], row["fit_grad_ratio"] = jr["grad_ratio"], jf["grad_ratio"]
     row["ref_lowpass_corr"], row["fit_lowpass_corr"] = jr["lowpass_corr"], jf["lowpass_corr"]
     row["fit_lowpass_delta"] = round(jf["lowpass_corr"] - jr["lowpass_corr"], 4)
+    row["ref_aniso_ratio"], row["fit_aniso_ratio"] = jr.get("aniso_ratio"), jf.get("aniso_ratio")
     if auto_p is not None:
         ja = row["judge_automatic"]
         row["auto_grad_ratio"] = ja["grad_ratio"]
         row["auto_lowpass_delta"] = round(ja["lowpass_corr"] - jr["lowpass_corr"], 4)
+        row["auto_aniso_ratio"] = ja.get("aniso_ratio")
+        # the photo-alone targets: the automatic still against the authors' still
+        lga = abs(math.log(max(ja["grad_ratio"], 1e-9)))
+        row["auto_target_aniso"] = bool(ja["aniso_ratio"] >= 0.5 * jr["aniso_ratio"])
+        row["auto_target_grad"] = bool(lga <= max(abs(math.log(max(jr["grad_ratio"], 1e-9))), math.log(1.25)) + 1e-12)
+        row["auto_target_lowpass"] = bool(row["auto_lowpass_delta"] >= -0.05)
+        row["auto_targets_met"] = row["auto_target_aniso"] and row["auto_target_grad"] and row["auto_target_lowpass"]
     row["seconds_fit"] = fit["seconds"]
     # the issue's targets
     lg = abs(math.log(max(row["fit_grad_ratio"], 1e-9)))
@@ -320,6 +354,8 @@ def run_photo(name: str, args, judge) -> dict:
     row["mask_iou"] = round(float((a & b & scored).sum() / max(1, ((a | b) & scored).sum())), 4)
     row["auto_grad_ratio"] = row["judge_automatic"]["grad_ratio"]
     row["auto_lowpass_corr"] = row["judge_automatic"]["lowpass_corr"]
+    row["auto_aniso_ratio"] = row["judge_automatic"]["aniso_ratio"]
+    row["aniso_at_least_half"] = bool(row["auto_aniso_ratio"] >= 0.5)
     row["auto_horizon_row_frac"] = round(_horizon_row(p, 1), 4)
     lg = abs(math.log(max(row["auto_grad_ratio"], 1e-9)))
     row["grad_within_25pct"] = bool(lg <= math.log(1.25) + 1e-12)
@@ -340,13 +376,15 @@ def main_photos(args, judge) -> int:
         row = run_photo(name, args, judge)
         row["seconds_photo"] = round(time.perf_counter() - t0, 1)
         rows.append(row)
-        print(json.dumps({k: row[k] for k in ("photo", "auto_grad_ratio", "auto_lowpass_corr", "mask_iou",
-                                              "auto_params", "seconds_photo")} | {"evals": row["fit"].get("evals")}),
+        print(json.dumps({k: row[k] for k in ("photo", "auto_grad_ratio", "auto_lowpass_corr", "auto_aniso_ratio",
+                                              "mask_iou", "auto_params", "seconds_photo")} | {"evals": row["fit"].get("evals")}),
               flush=True)
-    mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in ("auto_grad_ratio", "auto_lowpass_corr", "mask_iou")} if rows else {}
+    mean = ({k: round(float(np.mean([r[k] for r in rows])), 4)
+             for k in ("auto_grad_ratio", "auto_lowpass_corr", "auto_aniso_ratio", "mask_iou")} if rows else {})
     summary = {"tag": args.tag, "fit_args": args.fit_args, "reflect_args": args.reflect_args, "budget": args.budget, "max_evals": args.max_evals,
                "max_side": args.max_side, "machine": machine(), "load_avg": os.getloadavg(), "n": len(rows),
-               "grad_within_25pct": sum(r["grad_within_25pct"] for r in rows), "mean": mean,
+               "grad_within_25pct": sum(r["grad_within_25pct"] for r in rows),
+               "aniso_at_least_half": sum(r["aniso_at_least_half"] for r in rows), "mean": mean,
                "photos": {r["photo"]: r for r in rows}}
     emit(summary, "realism-photos", Path(args.out) / f"realism-photos{'-' + args.tag if args.tag else ''}.json")
     return 0
@@ -364,6 +402,8 @@ def main(argv=None) -> int:
     ap.add_argument("--max-side", type=int, default=0, help="render the stills with this longest side (0: the photo's size)")
     ap.add_argument("--keep-fits", action="store_true", help="reuse the finished fits already in the scene folders")
     ap.add_argument("--no-auto", action="store_true", help="skip the automatic pipeline (segment + reflect + fit)")
+    ap.add_argument("--cross", action="store_true",
+                    help="also fit with our mask and the authors' texture, and with the authors' mask and our texture")
     ap.add_argument("--out", default=str(REPO / "bench" / "results" / "realism"))
     ap.add_argument("--work", default=None, help="scene folders (default OUT/scenes)")
     ap.add_argument("--tag", default="", help="name of this variant (sheet file names, the JSON)")
@@ -398,7 +438,8 @@ def main(argv=None) -> int:
                                          "fit_lowpass_delta", "ref_horizon_row", "fit_horizon_row", "horizon_delta_frac",
                                          "ref_energy_full", "fit_energy_full", "ref_energy_full256", "fit_energy_full256",
                                          "seconds_fit", "target_grad", "target_lowpass", "target_horizon", "targets_met",
-                                         "auto_grad_ratio", "auto_lowpass_delta", "auto_horizon_delta_frac")}
+                                         "auto_grad_ratio", "auto_lowpass_delta", "auto_horizon_delta_frac",
+                                         "ref_aniso_ratio", "fit_aniso_ratio", "auto_aniso_ratio", "auto_targets_met")}
         brief["evals"] = row["fit"].get("evals")
         brief["cpu_seconds_fit"] = row["fit"].get("cpu_seconds_process")
         brief["load_avg_1min"] = row["fit"].get("load_avg_1min")
@@ -407,13 +448,15 @@ def main(argv=None) -> int:
     for r in rows:
         r["cpu_seconds_fit"] = r["fit"].get("cpu_seconds_process")
     keys = ("fit_grad_ratio", "ref_grad_ratio", "fit_lowpass_delta", "auto_grad_ratio", "auto_lowpass_delta", "seconds_fit",
+            "ref_aniso_ratio", "fit_aniso_ratio", "auto_aniso_ratio",
             "cpu_seconds_fit", "horizon_delta_frac", "auto_horizon_delta_frac", "fit_energy_full", "ref_energy_full", "fit_energy_full256", "ref_energy_full256")
     mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in keys
             if all(r.get(k) is not None for r in rows)}  # a kept fit has no CPU seconds
     mean["abs_log_fit_grad_ratio"] = round(float(np.mean([abs(math.log(r["fit_grad_ratio"])) for r in rows])), 4)
     mean["abs_horizon_delta_frac"] = round(float(np.mean([abs(r["horizon_delta_frac"]) for r in rows])), 4)
-    targets = {t: sum(bool(r[t]) for r in rows) for t in ("target_grad", "target_lowpass", "target_horizon", "target_budget",
-                                                    "targets_met")}
+    targets = {t: sum(bool(r.get(t)) for r in rows) for t in ("target_grad", "target_lowpass", "target_horizon", "target_budget",
+                                                          "targets_met", "auto_target_aniso", "auto_target_grad",
+                                                          "auto_target_lowpass", "auto_targets_met")}
     summary = {"tag": args.tag, "fit_args": args.fit_args, "reflect_args": args.reflect_args, "budget": args.budget, "max_evals": args.max_evals,
                "max_side": args.max_side, "machine": machine(), "load_avg": os.getloadavg(), "targets_met_of": len(rows), **targets,
                "mean": mean, "scenes": {r["scene"]: r for r in rows}}

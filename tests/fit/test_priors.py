@@ -83,3 +83,31 @@ def test_detail_term_sees_smoothing():
     smooth = np.repeat(np.repeat(img[:, ::4, ::4], 4, axis=1), 4, axis=2)
     d = detail_term(gradient_means(np.concatenate([img, smooth, flat]), water), g[0])
     assert d[0] == pytest.approx(0.0, abs=1e-6) and 0.1 < d[1] < d[2]
+
+
+@pytest.mark.parametrize("ranges", [None, "authors"])
+def test_the_horizon_cap_is_part_of_the_parametrisation(ranges):
+    """Every candidate's horizon lies at or above the cap (the water's top edge): no point of
+    the unit cube maps below it, and to_unit inverts to_params."""
+    from stillwave.fit.priors import max_pitch, water_top
+    from stillwave.render.camera import horizon_v
+
+    box = None if ranges is None else SEARCH_RANGES[ranges]
+    g = GeometryProblem(None, Params(), ranges=box, horizon_cap=0.35)
+    rng = np.random.default_rng(1)
+    highest = []
+    for x in rng.random((500, g.dim)):
+        p = g.to_params(x)
+        assert horizon_v(p) <= 0.35 + 1e-9
+        highest.append(horizon_v(p))
+        back = g.to_params(g.to_unit(p, ridge=g.ridge(x)))
+        assert (back.angle, back.fov, back.height) == pytest.approx((p.angle, p.fov, p.height), abs=1e-6)
+    assert max(highest) > 0.3  # the cap bounds the search, it does not push it far from the edge
+    # the cap's arithmetic, and a start below it is lifted to it
+    assert horizon_v(Params(angle=max_pitch(60.0, 0.35), fov=60.0)) == pytest.approx(0.35)
+    low = Params(angle=100.0, fov=60.0)
+    assert horizon_v(g.allowed(low)) == pytest.approx(0.35) and g.allowed(Params(angle=70.0)).angle == 70.0
+    mask = np.zeros((100, 400), np.uint8)
+    mask[40:] = 255
+    mask[5, 3] = 255  # a stray wet pixel is no edge
+    assert water_top(mask) == pytest.approx(0.4) and water_top(np.zeros((4, 4), np.uint8)) is None

@@ -87,6 +87,27 @@ def open_water_top(mask: np.ndarray) -> float | None:
     return float(np.percentile(top, 5) - HORIZON_OFFSET)
 
 
+#: The horizon may lie this far (a share of the height) below the water's top edge: the mask's
+#: precision (the authors' parameters keep the rule on six scenes, one by 0.5% of the height).
+HORIZON_CAP_MARGIN = 0.01
+
+
+def water_top(mask: np.ndarray) -> float | None:
+    """Normalised row (0 top) of the water's top edge: the first row with water in at least
+    1/200 of its width (a stray wet pixel does not count); None without water."""
+    m = is_water(mask)
+    h, w = m.shape
+    rows = np.nonzero(m.sum(axis=1) >= max(1, w // 200))[0]
+    return float(rows[0] / h) if rows.size else None
+
+
+def max_pitch(fov_deg: float, cap: float) -> float:
+    """The largest camera pitch (deg; 90 = horizontal) whose horizon row, with this vertical fov,
+    lies at or above the normalised row ``cap`` (render.camera.horizon_v solved for the angle)."""
+    c = (1.0 - 2.0 * cap) * math.tan(math.radians(fov_deg) / 2.0)
+    return math.degrees(math.atan2(1.0, c))
+
+
 def horizon_penalty(params: Params, top: float | None, weight: float = HORIZON_WEIGHT) -> float:
     """weight * max(0, |horizon row - top| - HORIZON_TOLERANCE); 0 when top is None."""
     if top is None or weight <= 0:

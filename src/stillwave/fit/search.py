@@ -23,7 +23,8 @@ from ..params import COLOR_NAMES, GEOMETRY_NAMES, PARAM_NAMES, Params
 from .energy import DEFAULT_RIDGE, Energy, energy_variant
 from .evaluator import BudgetExhausted, Evaluator, IterationLog
 from .optimizers import DEFAULT_OPTIMIZER, make_optimizer
-from .priors import HORIZON_WEIGHT, CameraPrior, clip_to_ranges, horizon_penalty, open_water_top
+from .priors import (HORIZON_CAP_MARGIN, HORIZON_WEIGHT, CameraPrior, clip_to_ranges, horizon_penalty, max_pitch,
+                     open_water_top, water_top)
 from .settings import FitSettings
 
 __all__ = ["FitResult", "GeometryProblem", "estimate_params", "DEFAULT_OPTIMIZER", "pick_starts",
@@ -65,7 +66,7 @@ class GeometryProblem:
 
     def __init__(self, energy: Energy, base: Params, colors: str = "solve", keep: int = 64, ranges: dict | None = None,
                  horizon_top: float | None = None, horizon_weight: float = HORIZON_WEIGHT,
-                 camera: CameraPrior | None = None):
+                 camera: CameraPrior | None = None, horizon_cap: float | None = None):
         from ..params import SPEC_BY_NAME
 
         self.energy = energy
@@ -79,6 +80,8 @@ class GeometryProblem:
         self.horizon_top = horizon_top
         self.horizon_weight = horizon_weight
         self.camera = camera
+        # the lowest row (normalised) the horizon may take: the pitch's range follows the fov
+        self.horizon_cap = horizon_cap
         self.base = base
         self.colors = colors
         # with solved colours, one more coordinate: log10 of the solve's ridge weight, in [-2, 0.5]
@@ -90,16 +93,55 @@ class GeometryProblem:
 
     def to_params(self, x: np.ndarray) -> Params:
         if self.colors == "search":
-            return Params.from_unit(x)
+            return self._capped(Params.from_unit(x))
         u = self._base_u.copy()
         u[_GEOM_IDX] = self._lo + (self._hi - self._lo) * np.clip(x[: len(_GEOM_IDX)], 0.0, 1.0)
-        return Params.from_unit(u)
+        return self._capped(Params.from_unit(u))
+
+    def _pitch_range(self, fov: float | None = None) -> tuple[float, float]:
+        """(lowest, highest) pitch searched (deg): the box's; given the fov, its top lowered so
+        that the horizon stays at or above horizon_cap."""
+        from ..params import SPEC_BY_NAME
+
+        spec = SPEC_BY_NAME["angle"]
+        if self.colors == "search":
+            lo, hi = spec.lo, spec.hi
+        else:
+            i = GEOMETRY_NAMES.index("angle")
+            lo, hi = (spec.lo + (spec.hi - spec.lo) * float(b) for b in (self._lo[i], self._hi[i]))
+        if self.horizon_cap is not None and fov is not None:
+            hi = max(lo, min(hi, max_pitch(fov, self.horizon_cap)))
+        return lo, hi
+
+    def _capped(self, p: Params) -> Params:
+        """The candidate with its pitch coordinate read in the pitch range its fov allows."""
+        if self.horizon_cap is None:
+            return p
+        from ..params import SPEC_BY_NAME
+
+        spec = SPEC_BY_NAME["angle"]
+        lo, hi = self._pitch_range(p.fov)
+        blo, bhi = self._pitch_range()
+        t = 0.0 if bhi <= blo else (p.angle - blo) / (bhi - blo)
+        return p.replace(angle=float(min(spec.hi, max(spec.lo, lo + t * (hi - lo)))))
 
     @staticmethod
     def ridge(x: np.ndarray) -> float:
         return float(10.0 ** (RIDGE_LOG10[0] + (RIDGE_LOG10[1] - RIDGE_LOG10[0]) * float(np.clip(x[-1], 0, 1))))
 
+    def allowed(self, p: Params) -> Params:
+        """``p`` with its pitch brought into the range its fov allows (a start, say)."""
+        if self.horizon_cap is None:
+            return p
+        lo, hi = self._pitch_range(p.fov)
+        return p.replace(angle=float(min(max(p.angle, lo), hi)))
+
     def to_unit(self, p: Params, ridge: float = DEFAULT_RIDGE) -> np.ndarray:
+        if self.horizon_cap is not None:  # the inverse of _capped: the pitch's place in its range
+            lo, hi = self._pitch_range(p.fov)
+            blo, bhi = self._pitch_range()
+            t = 0.0 if hi <= lo else min(1.0, max(0.0, (p.angle - lo) / (hi - lo)))
+            p = p.replace(angle=blo + t * (bhi - blo))
         u = p.to_unit()
         if self.colors == "search":
             return u
@@ -275,6 +317,8 @@ def estimate_params(
         extra_starts = [clip_to_ranges(p, box) for p in extra_starts]
     problem = GeometryProblem(cheap, start, config.colors, ranges=box if config.colors == "solve" else None,
                               **_horizon(images, config, exif_fov))
+    start = problem.allowed(start)  # a start whose horizon cuts through the water is lowered
+    extra_starts = [problem.allowed(p) for p in extra_starts]
     rng = np.random.default_rng(config.seed)
     import torch
 
@@ -297,7 +341,9 @@ def make_energy(images, variant: str, config: FitSettings, backbone) -> Energy:
 def _horizon(images, config: FitSettings, exif_fov: float | None = None) -> dict:
     """The priors of the problem: the horizon's (open water) and the camera's."""
     top = open_water_top(images.mask) if config.horizon_prior > 0 else None
-    return {"horizon_top": top, "horizon_weight": config.horizon_prior, "camera": camera_prior(images, config, exif_fov)}
+    cap = water_top(images.mask) if config.horizon_cap else None
+    return {"horizon_top": top, "horizon_weight": config.horizon_prior, "camera": camera_prior(images, config, exif_fov),
+            "horizon_cap": None if cap is None else cap + HORIZON_CAP_MARGIN}
 
 
 def camera_prior(images, config: FitSettings, exif_fov: float | None = None) -> CameraPrior | None:
@@ -457,7 +503,8 @@ def _search(images, config, problem, rng, cheap, final, start, extra_starts, on_
         # candidates are compared with the coverage penalty (see GeometryProblem.score); the
         # energy reported is the metric's own
         fprob = GeometryProblem(final, start, config.colors, horizon_top=problem.horizon_top,
-                                horizon_weight=problem.horizon_weight, camera=problem.camera)
+                                horizon_weight=problem.horizon_weight, camera=problem.camera,
+                                horizon_cap=problem.horizon_cap)
         best_cmp = start_views + fprob.prior(start)
         deadline = None if config.budget_seconds is None else t0 + config.budget_seconds
         try:
@@ -513,7 +560,7 @@ def _refine(config, problem, refine, ev, rng, start, current, last_reported, ite
     from .optimizers import JADE
 
     rp = GeometryProblem(refine, start, config.colors, ranges=problem_box(problem), horizon_top=problem.horizon_top,
-                         horizon_weight=problem.horizon_weight, camera=problem.camera)
+                         horizon_weight=problem.horizon_weight, camera=problem.camera, horizon_cap=problem.horizon_cap)
     rp.evals = 0
     seeds = np.array([c[1] for c in problem.distinct_best(config.refine_pop, min_dist=0.02)])
     rev = Evaluator(rp, max_evals=max_evals, max_seconds=max_seconds, evals_offset=ev.evals, seconds_offset=ev.seconds)

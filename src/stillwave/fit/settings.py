@@ -78,6 +78,9 @@ class FitSettings(Validated):
     """VGG16 weights for DISTS: 'auto' (vgg16 when given, else hed), 'imagenet' or 'hed'"""
     ranges: str | dict = setting("full", choices=sorted(SEARCH_RANGES), experimental=True)
     """box searched for the camera: a name of stillwave.fit.priors.SEARCH_RANGES or {name: (lo, hi)}"""
+    horizon_cap: bool = setting(True, flag="--no-horizon-cap", experimental=True)
+    """search only cameras whose horizon lies at or above the water's top edge (the water plane
+    cannot be seen above its horizon): the pitch's range follows the lens (priors.max_pitch)"""
     horizon_prior: float = setting(0.0, experimental=True)
     """weight of the horizon prior for open water (stillwave.fit.priors.open_water_top; 0: off)"""
     camera_prior: float = setting(0.0, experimental=True)
