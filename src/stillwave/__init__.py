@@ -35,6 +35,8 @@ _EXPORTS = {
     "StillSettings": ".render",
     "ViewerSettings": ".viewer",
     "TimelapseSettings": ".timelapse.looks",  # the call: stillwave.timelapse.timelapse (a subpackage)
+    "batch": ".batch",  # a callable subpackage: stillwave.batch(...) and stillwave.batch.BatchSettings
+    "BatchSettings": ".batch",
 }
 __all__ = list(_EXPORTS)
 

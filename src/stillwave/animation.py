@@ -158,6 +158,8 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
     t_all = time.perf_counter()
     with run_guard(out, interrupted=f"interrupted; finished stages are kept in {out}; rerun with --resume to continue") \
             as guard:
+        if guard.lock.took_over is not None:
+            say(f"  took over the lock of {out} left by a run that was stopped (pid {guard.lock.took_over.get('pid', '?')})")
         banner("scene", str(photo))
         t = time.perf_counter()
         scene = scene_for_photo(photo, out, resume=s.resume, say=say)

@@ -27,3 +27,7 @@ class Interrupted(StillwaveError):
     """A stage was stopped (Ctrl-C, SIGTERM) after saving what it had; it can be resumed."""
 
     exit_code = 130
+
+
+class FolderLocked(InputError):
+    """Another stillwave run (batch, animate, timelapse, the studio) is writing into the folder."""

@@ -234,6 +234,8 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
     t_all = time.perf_counter()
     with run_guard(out, interrupted=f"interrupted; finished looks are kept in {out}; rerun with --resume to continue") \
             as guard:
+        if guard.lock.took_over is not None:
+            say(f"  took over the lock of {out} left by a run that was stopped (pid {guard.lock.took_over.get('pid', '?')})")
         scene = _base_scene(photo, out, s, say, times)
         guard.keep()  # the mask is made and checked: a later refusal keeps the folder for --resume
         fitted = _fit_looks(scene, looks, refs, s, say, times)
