@@ -24,6 +24,8 @@ STAGE_MODULES = (
     "stillwave.commands.viewer",
     "stillwave.commands.animate",
     "stillwave.commands.timelapse",
+    "stillwave.commands.batch",
+    "stillwave.commands.studio",
 )
 
 

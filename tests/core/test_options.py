@@ -20,7 +20,7 @@ from stillwave.options import _META, field_docs, from_args, option_flag
 #: The arguments a command may have beyond its settings: what it works on (a photo, a scene, a
 #: parameter file, a mask made elsewhere, --set edits), where it writes, how it talks.
 NOT_SETTINGS = {"photo", "scene", "dir", "input", "out", "output", "mask", "reflection", "params", "set", "full",
-                "force", "quiet", "example", "serve", "port", "no_balls"}
+                "force", "quiet", "example", "serve", "port", "no_balls", "photos", "photo_or_scene"}
 
 
 def _subparsers(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
@@ -75,7 +75,7 @@ def test_fields_have_help_and_the_parser_their_defaults(command):
         assert option_flag(f) in actions[name].option_strings
     # parsed with no option at all, the settings come out as the dataclass's defaults
     required = {"render": ["D", "-o", "x.mp4"], "animate": ["-o", "D"], "timelapse": ["P", "-o", "D"],
-                "scene": ["P", "-o", "D"], "segment": ["P"], "fit": ["D"], "energy": ["D"], "view": ["D"], "reflect": ["D"]}
+                "scene": ["P", "-o", "D"], "batch": ["P", "-o", "D"], "segment": ["P"], "fit": ["D"], "energy": ["D"], "view": ["D"], "reflect": ["D"], "studio": []}
     args = PARSER.parse_args([command, *required[command]])
     for entry in entries:
         cls, only = entry if isinstance(entry, tuple) else (entry, None)
