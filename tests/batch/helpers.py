@@ -16,10 +16,12 @@ from PIL import Image
 
 REPO = Path(__file__).resolve().parents[2]
 
-#: Each photo's settings: a 6-evaluation fit, a 1-s 4-fps 96x64 loop, no viewer.
-SMALL = dict(budget_seconds=5, max_evals=6, size=(96, 64), seconds=1, fps=4, viewer=False)
+#: Each photo's settings: a 6-evaluation fit, a 1-s 4-fps 96x64 loop, no viewer. The budget is one that
+#: max_evals ends first: on a loaded machine the set-up alone can take 5 s, and a fit that ran out
+#: of time before its first evaluation is not the same fit on the local workers and on Ray.
+SMALL = dict(budget_seconds=120, max_evals=6, size=(96, 64), seconds=1, fps=4, viewer=False)
 #: The same as command-line options.
-SMALL_ARGS = ["--budget-seconds", "5", "--max-evals", "6", "--size", "96x64", "--seconds", "1", "--fps", "4",
+SMALL_ARGS = ["--budget-seconds", "120", "--max-evals", "6", "--size", "96x64", "--seconds", "1", "--fps", "4",
               "--no-viewer"]
 
 
