@@ -57,3 +57,21 @@ def make_synthetic_scene():
 @pytest.fixture(scope="session")
 def photos_dir() -> Path:
     return need_photos()
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """One headless Debian chromium (installed by .ci/run) driven by Python Playwright with
+    executable_path: nothing is downloaded. The viewer's and the studio's browser tests share it."""
+    from stillwave.viewer.testing import BROWSER_ARGS, CHROMIUM
+
+    if not Path(CHROMIUM).exists():
+        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium)")
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        pytest.skip("Python playwright is not installed (pip install playwright)")
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=BROWSER_ARGS)
+        yield b
+        b.close()

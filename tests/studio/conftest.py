@@ -18,7 +18,6 @@ from pathlib import Path
 
 import pytest
 
-from stillwave.viewer.testing import BROWSER_ARGS, CHROMIUM
 
 SMALL = ["--budget-seconds", "20", "--max-evals", "8", "--size", "160x100", "--seconds", "1", "--fps", "4",
          "--max-upload-mb", "0.5"]
@@ -52,20 +51,6 @@ def server(tmp_path_factory):
     s = Server(tmp_path_factory.mktemp("studio-ws"))
     yield s
     s.stop()
-
-
-@pytest.fixture(scope="session")
-def browser():
-    if not Path(CHROMIUM).exists():
-        pytest.skip(f"Debian's chromium is not installed at {CHROMIUM} (apt-get install chromium)")
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        pytest.skip("Python playwright is not installed (pip install playwright)")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=BROWSER_ARGS)
-        yield b
-        b.close()
 
 
 class StudioPage:

@@ -31,6 +31,15 @@ def test_the_stage_banners_and_progress_bars_are_followed():
     assert v["stages"]["fit"]["state"] == "running" and v["stages"]["render"]["state"] == "waiting"
 
 
+def _run(coro):
+    """asyncio.run in a thread of its own: a worker that ran the browser tests has Playwright's
+    event loop running in its main thread, where asyncio.run refuses to start another."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coro).result()
+
+
 def test_one_job_per_scene_and_a_failing_job_is_reported(tmp_path):
     async def go():
         m = JobManager(tmp_path)
@@ -45,7 +54,7 @@ def test_one_job_per_scene_and_a_failing_job_is_reported(tmp_path):
             await asyncio.sleep(0.05)
         return bad
 
-    bad = asyncio.run(go())
+    bad = _run(go())
     assert bad.state == "failed" and bad.rc != 0 and "nowhere" in bad.error
 
 
@@ -62,5 +71,5 @@ def test_cancel_is_sigterm_and_a_clean_interrupt(tmp_path):
             await asyncio.sleep(0.05)
         return job, asyncio.get_running_loop().time() - t0
 
-    job, dt = asyncio.run(run())
+    job, dt = _run(run())
     assert job.state == "cancelled" and dt < 10

@@ -15,7 +15,9 @@ from PIL import Image
 
 from stillwave.animation import example_photo
 
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+#: One worker runs these in order: they share the session's studio and its workspace (the
+#: cancel test expects the whole session's scene in the gallery).
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("studio-session")]
 
 #: a point of the example's far hills, which the mask takes for water (README, limitation 1):
 #: a land click there dries them (photo pixels)
