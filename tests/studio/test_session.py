@@ -15,9 +15,7 @@ from PIL import Image
 
 from stillwave.animation import example_photo
 
-#: One worker runs these in order: they share the session's studio and its workspace (the
-#: cancel test expects the whole session's scene in the gallery).
-pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("studio-session")]
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 #: a point of the example's far hills, which the mask takes for water (README, limitation 1):
 #: a land click there dries them (photo pixels)
@@ -219,5 +217,8 @@ def test_cancel_leaves_a_folder_that_continues(open_studio, server):
     assert name.startswith("second-lake")
     d = server.workspace / name
     assert (d / "scene.json").is_file() and not list(d.glob("*.tmp*")) and not list(d.glob(".*.tmp*"))
-    # the gallery shows both scenes
-    assert page.locator("#gallery .card").count() >= 2
+    # the gallery shows every scene of the workspace, this one among them (the whole session's
+    # too when it ran in this worker before)
+    scenes = [p for p in server.workspace.iterdir() if (p / "scene.json").is_file()]
+    assert name in [p.name for p in scenes]
+    page.wait_for_function(f"document.querySelectorAll('#gallery .card').length === {len(scenes)}", timeout=20_000)

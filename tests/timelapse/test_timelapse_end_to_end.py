@@ -43,9 +43,10 @@ def test_two_looks_end_to_end(tmp_path, make_synthetic_scene, monkeypatch):
     assert scene.has_look("photo", 1) and scene.has_look("reflection", 1)
     assert scene.look_photo(1).shape == photo.shape
     assert not np.array_equal(scene.look_photo(1), photo)
-    from stillwave.timelapse import linear_map
+    from stillwave.timelapse.regions import region_map
 
-    cmap = linear_map(scene.photo(), ref, seed=3 + 1)  # look 1's map (seed + index), as the pipeline's
+    # look 1's map (seed + index), as the pipeline's default (--transfer regions) makes it
+    cmap = region_map(scene.photo(), scene.mask(), ref, seed=3 + 1)
     assert np.array_equal(scene.look_photo(1), cmap(scene.photo()))
     assert np.array_equal(scene.look_reflection(1), cmap(scene.reflection()))  # the same map moved the texture
     demo = json.loads((out / "timelapse.json").read_text())

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import NoWaterError
 from ..masks import water_fraction
 
-__all__ = ["CLASS_NAMES", "INDOOR_CLASSES", "NOT_WATER_SCENE", "class_shares", "check_water_scene"]
+__all__ = ["CLASS_NAMES", "INDOOR_CLASSES", "NOT_WATER_SCENE", "class_labels", "class_shares", "check_water_scene"]
 
 #: ADE20K ids 0..31 of the MOSAIC R4 / DeepLab top-31 models (0: everything else).
 CLASS_NAMES = ("other", "wall", "building", "sky", "floor", "tree", "ceiling", "road", "bed", "window", "grass",
@@ -33,9 +33,8 @@ WATER_OVERRULES = 0.2
 _SIDE = 512
 
 
-def class_shares(photo: np.ndarray, net) -> dict[str, float] | None:
-    """{class name: share of the photo's pixels it labels} from one pass of the segmenter's
-    class logits on the photo at 512 px; None for a network without them."""
+def _labels(photo: np.ndarray, net) -> np.ndarray | None:
+    """(h, w) class ids of one pass of the segmenter's class logits on the photo at 512 px."""
     import cv2
     import torch
 
@@ -48,7 +47,27 @@ def class_shares(photo: np.ndarray, net) -> dict[str, float] | None:
     small = cv2.resize(photo, size, interpolation=cv2.INTER_AREA)
     x = (torch.from_numpy(small).permute(2, 0, 1)[None].float() - 128.0) / 128.0
     with torch.inference_mode():
-        labels = mosaic(x * net.input_scale)[0].argmax(0).numpy()
+        return mosaic(x * net.input_scale)[0].argmax(0).numpy()
+
+
+def class_labels(photo: np.ndarray, net) -> np.ndarray:
+    """(H, W) uint8 class ids (indices of CLASS_NAMES) of the photo's pixels: the one 512-px pass
+    brought back to the photo's size; all 0 ("other") for a network without class logits."""
+    import cv2
+
+    labels = _labels(photo, net)
+    h, w = photo.shape[:2]
+    if labels is None:
+        return np.zeros((h, w), np.uint8)
+    return cv2.resize(labels.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST)
+
+
+def class_shares(photo: np.ndarray, net) -> dict[str, float] | None:
+    """{class name: share of the photo's pixels it labels} from one pass of the segmenter's
+    class logits on the photo at 512 px; None for a network without them."""
+    labels = _labels(photo, net)
+    if labels is None:
+        return None
     counts = np.bincount(labels.ravel(), minlength=len(CLASS_NAMES)) / labels.size
     return {name: float(c) for name, c in zip(CLASS_NAMES, counts) if c > 0}
 

@@ -63,8 +63,9 @@ class TimelapseSettings:
     """a look: the photo recoloured after this image's colours (any size; repeatable)"""
     presets: tuple[str, ...] = setting((), flag="--preset", repeat=True, metavar="NAME")
     """a built-in look (listed at the end of --help; repeatable)"""
-    transfer: str = setting("linear", choices=TRANSFER_METHODS)
-    """colour transfer for --ref looks (linear: POT's Gaussian optimal-transport map)"""
+    transfer: str = setting("regions", choices=TRANSFER_METHODS)
+    """colour transfer for --ref looks: regions (sky, land and water each after the reference's own)
+    or linear (one map for the whole photo); both POT's Gaussian optimal-transport map"""
     seconds_per_look: float = 4.0
     """video seconds per look (hold + cross-fade to the next)"""
     hold: float = 1.0
@@ -303,13 +304,17 @@ def _base_scene(photo: Path, out: Path, s: TimelapseSettings, say, times):
     return scene
 
 
-def _colour_map(photo: np.ndarray, look: Look, refs: dict, s: TimelapseSettings, index: int):
+def _colour_map(photo: np.ndarray, mask: np.ndarray, look: Look, refs: dict, s: TimelapseSettings, index: int):
     """Look ``index``'s colour map (a function of an image; None for the photo itself), estimated
     on the scene's ``photo``: it recolours the photo and, with ``textures='map'``, look 0's texture."""
     from .transfer import linear_map, preset_map
 
     if look.kind == "photo":
         return None
+    if look.kind == "ref" and s.transfer == "regions":
+        from .regions import region_map
+
+        return region_map(photo, mask, refs[look.source], seed=s.seed + index)
     if look.kind == "ref":
         return linear_map(photo, refs[look.source], method=s.transfer, seed=s.seed + index)
     return preset_map(photo, look.source)
@@ -360,7 +365,7 @@ def _fit_looks(scene, looks: list[Look], refs: dict, s: TimelapseSettings, say, 
             else:
                 if "photo" not in base:
                     base["photo"] = scene.photo()
-                cmap = _colour_map(base["photo"], look, refs, s, i)
+                cmap = _colour_map(base["photo"], mask, look, refs, s, i)
                 made["photo"] = cmap(base["photo"])
                 work = _new_look_scene(scene, i, made["photo"], mask)
                 if s.textures == "map":  # look 0's texture moved by the map that moved the photo

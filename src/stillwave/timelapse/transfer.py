@@ -64,7 +64,9 @@ _ALIASES = {"golden_hour": "golden-hour", "goldenhour": "golden-hour", "golden h
 #: The colour maps we accept: 'linear' is POT's optimal-transport map between the two images'
 #: colour Gaussians (the Monge-Kantorovich linear map, MKL). docs/TIMELAPSE.md says why not POT's
 #: exact / entropic transports (100x slower, no better) nor color-matcher's histogram methods.
-TRANSFER_METHODS = ("linear",)
+#: 'regions' (stillwave.timelapse.regions, the default of `stillwave timelapse`) fits that map per
+#: region: sky, land and water each after the reference's own.
+TRANSFER_METHODS = ("regions", "linear")
 DEFAULT_METHOD = "linear"
 #: Pixels the map's statistics are estimated from (a seeded random subset of each image: the map
 #: is global, so a 4K photo need not be read in full).
@@ -157,8 +159,8 @@ def linear_map(photo: np.ndarray, reference: np.ndarray, *, method: str = DEFAUL
     of an (H, W, 3) uint8 image: estimated once from seeded pixel samples of both images (POT,
     ``ot.da``), then applied to any image -- the photo (:func:`recolor_like`) or its reflection
     texture, which the same map then moves exactly as it moves the photo."""
-    if method not in TRANSFER_METHODS:
-        raise InputError(f"unknown colour transfer {method!r}; use one of {', '.join(TRANSFER_METHODS)}")
+    if method != "linear":
+        raise InputError(f"linear_map is the 'linear' transfer, not {method!r} (regions: timelapse.regions)")
     import ot
 
     xs = _pixels(photo, _SAMPLE, seed)
