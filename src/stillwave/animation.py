@@ -81,6 +81,26 @@ class AnimateSettings:
     force: bool = False
     """start over in an existing OUT"""
 
+    def fit_settings(self):
+        """The fit's settings of the run (stillwave.fit.FitSettings, validated)."""
+        from .fit import FitSettings
+
+        return FitSettings(budget_seconds=self.budget_seconds, seed=self.seed, max_evals=self.max_evals)
+
+    def validate(self) -> None:
+        """InputError for what a run with these settings refuses whatever the photo (called by
+        animate when it starts, and by a batch once for all its photos)."""
+        from .params import Params, parse_set_args
+        from .render.settings import check_rate
+
+        if not self.budget_seconds > 0:
+            raise InputError("--budget-seconds must be positive")
+        check_rate(self.seconds, self.fps)
+        if self.size is not None:
+            parse_size(f"{self.size[0]}x{self.size[1]}")  # the same bounds as --size
+        parse_set_args(list(self.sets), Params())  # a misspelt --set is refused now, not after the fit
+        self.fit_settings()  # the fit's own checks (--max-evals 0 is refused as by fit and timelapse)
+
 
 @dataclass(frozen=True)
 class AnimateOutput:
@@ -131,24 +151,15 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
     stderr) are shown when it is given. Raises InputError / NoWaterError (nothing left behind in a
     folder this call created) or Interrupted (Ctrl-C: the finished stages are kept; rerun with
     ``resume=True``)."""
-    from .params import Params, parse_set_args
+    from .params import parse_set_args
     from .render.video import default_size, loop_times
 
     s = settings
     say = progress or (lambda _m: None)
     photo, out = Path(photo), Path(out)
     check_out(out, force=s.force, resume=s.resume, mask=s.mask)
-    if not s.budget_seconds > 0:
-        raise InputError("--budget-seconds must be positive")
-    from .render.settings import check_rate
-    check_rate(s.seconds, s.fps)
-    if s.size is not None:
-        parse_size(f"{s.size[0]}x{s.size[1]}")  # the same bounds as --size
-    parse_set_args(list(s.sets), Params())  # a misspelt --set is refused now, not after the fit
-    from .fit import FitSettings
-
-    fit_settings = FitSettings(budget_seconds=s.budget_seconds, seed=s.seed, max_evals=s.max_evals)
-    fit_settings.validate()  # the fit's own checks (--max-evals 0 is refused as by fit and timelapse)
+    s.validate()
+    fit_settings = s.fit_settings()
     stages = [st for st in STAGES if st != "view" or s.viewer]
     times: dict[str, float] = {}
 

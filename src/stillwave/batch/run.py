@@ -132,19 +132,9 @@ def _settings_key(s: AnimateSettings) -> dict:
 
 def _check_animate(s: AnimateSettings) -> None:
     """Refuse, once and before any photo, what animate would refuse for every photo."""
-    from ..fit import FitSettings
-    from ..params import Params, parse_set_args
-    from ..render.settings import check_rate, parse_size
-
     if s.mask is not None or s.balls:
         raise InputError("a batch takes no --mask or --ball: they belong to one photo (run `stillwave animate` on it)")
-    if not s.budget_seconds > 0:
-        raise InputError("--budget-seconds must be positive")
-    check_rate(s.seconds, s.fps)
-    if s.size is not None:
-        parse_size(f"{s.size[0]}x{s.size[1]}")
-    parse_set_args(list(s.sets), Params())
-    FitSettings(budget_seconds=s.budget_seconds, seed=s.seed, max_evals=s.max_evals).validate()
+    s.validate()
 
 
 def _finished(rec: dict, key: dict, out: Path, s: AnimateSettings, retry_failed: bool) -> bool:

@@ -21,7 +21,7 @@ does; it is a plain image statistic of the photo, like the histogram, not a para
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np

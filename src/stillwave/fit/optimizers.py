@@ -13,7 +13,7 @@ All work on [0, 1]^d through an :class:`~stillwave.fit.evaluator.Evaluator` and 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np

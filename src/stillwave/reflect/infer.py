@@ -10,7 +10,6 @@ gives what that costs in quality.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Callable, Iterator
 
 import cv2

@@ -10,7 +10,6 @@ march -> shading -> composite. Conventions and API: docs/RENDERER.md.
 
 from __future__ import annotations
 
-import math
 import threading
 from dataclasses import dataclass, field
 from typing import Sequence

@@ -21,10 +21,10 @@ from ..io import newer
 from ..params import Params
 from ..scene import Scene, as_scene
 from . import SceneImages, render_frame
-from .balls import Ball, check_balls_on_water
+from .balls import check_balls_on_water
 from .camera import Camera
 from .settings import StillSettings, VideoSettings
-from .video import (STILL_FORMATS, VIDEO_FORMATS, check_rate, default_size, fit_window, images_for_output, iter_loop_frames,
+from .video import (STILL_FORMATS, VIDEO_FORMATS, default_size, fit_window, images_for_output, iter_loop_frames,
                     loop_times, write_still, write_video)
 
 __all__ = ["VideoSettings", "StillSettings", "RenderOutput", "render_video", "render_still", "video_is_current", "scene_images",
@@ -89,8 +89,6 @@ def _prepare(scene, out, settings, allowed, params, notify):
         raise InputError(f"output {out} is a folder; give a file name such as {out / 'loop.mp4'}")
     if out.suffix.lower() not in allowed:
         raise InputError(f"output {out}: use {', '.join(allowed)}")
-    if not settings.seconds > 0:
-        raise InputError("--seconds and --fps must be positive")
     scene = as_scene(scene)
     if params is None:
         params = scene_params(scene, settings.index)
@@ -143,7 +141,6 @@ def render_video(scene: Scene | str | Path, out: str | Path, settings: VideoSett
     """Render a seamless loop (.mp4 H.264 yuv420p, .webm, .gif, .webp) of the scene's water.
     .mp4 and .webm need even sides: an odd side is made one pixel smaller (said through ``notify``).
     ``progress``: a tqdm bar on stderr."""
-    check_rate(settings.seconds, settings.fps)
     out, params, size, rs, images, balls = _prepare(scene, out, settings, VIDEO_FORMATS, params, notify)
     ext = out.suffix.lower()
     t0 = time.perf_counter()

@@ -18,7 +18,6 @@ from ..errors import InputError
 from ..io import atomic_path, save_png
 from ..params import Params
 from . import RenderSettings, SceneImages, render_frame
-from .settings import check_rate
 
 VIDEO_FORMATS = (".mp4", ".webm", ".gif", ".webp")
 STILL_FORMATS = (".png",)

@@ -218,7 +218,7 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
     Raises InputError before anything is written for a bad reference, preset or look count; a
     refused run leaves nothing behind in a folder it created; Interrupted keeps the finished looks
     (rerun with ``resume=True``)."""
-    from ..scene import SCENE_FILE, TIMELAPSE_PARAMS_FILE, TIMELAPSE_VIDEO_FILE, VIEWER_FILE, Scene
+    from ..scene import SCENE_FILE, TIMELAPSE_VIDEO_FILE, VIEWER_FILE, Scene
     from .transfer import load_reference
 
     s = settings
@@ -251,7 +251,7 @@ def timelapse(photo: str | Path, out: str | Path, settings: TimelapseSettings, *
                       for i, lk in enumerate(looks)]
         scene.set_timelapse(looks_json, sets, source="stillwave timelapse")
         times["median"] = time.perf_counter() - t
-        say(f"  median geometry: " + ", ".join(f"{k} {v:.3g}" for k, v in med.items()))
+        say("  median geometry: " + ", ".join(f"{k} {v:.3g}" for k, v in med.items()))
         if s.video:
             from .video import TimelapseVideoSettings, render_timelapse
 

@@ -84,9 +84,12 @@ def region_map(photo: np.ndarray, mask: np.ndarray, reference: np.ndarray, *, se
 
     def apply(img: np.ndarray) -> np.ndarray:
         h, w = img.shape[:2]
-        wet = water if water.shape == (h, w) else cv2.resize(water.astype(np.uint8), (w, h),
-                                                              interpolation=cv2.INTER_NEAREST) > 0
-        regions = region_masks(img, wet, net)
+        if img is photo:  # its regions are known: no second pass of the segmenter
+            regions = ours
+        else:
+            wet = water if water.shape == (h, w) else cv2.resize(water.astype(np.uint8), (w, h),
+                                                                  interpolation=cv2.INTER_NEAREST) > 0
+            regions = region_masks(img, wet, net)
         sigma = _FEATHER * max(h, w)
         out = np.zeros((h, w, 3), np.float32)
         total = np.zeros((h, w), np.float32)

@@ -13,7 +13,7 @@ geometry is the scene's first set's (a time-lapse scene's sets share it: the med
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 

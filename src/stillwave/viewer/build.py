@@ -260,7 +260,6 @@ def viewer_data(
     the array), used only where the images are not downscaled."""
     from ..render import gaussian_noise
 
-    settings.validate()
     if not photos or len(photos) != len(reflections):
         raise InputError("viewer: need as many photos as reflection textures (at least one)")
     for i, (ph, rf) in enumerate(zip(photos, reflections)):
@@ -427,7 +426,6 @@ def build_viewer(scene: "str | Path | Scene", out: str | Path | None = None,
     from ..scene import VIEWER_FILE, as_scene
 
     scene = as_scene(scene)
-    settings.validate()
     html = build_viewer_from_scene(scene, settings, params=params, quiet=quiet)
     out = Path(out) if out is not None else scene.file(VIEWER_FILE)
     atomic_write_text(out, html)
