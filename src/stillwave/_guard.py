@@ -137,9 +137,9 @@ class FolderLock:
     this host is taken over, a lock from another host is refused (delete the file if that run is
     gone)."""
 
-    def __init__(self, folder: str | Path, *, command: str | None = None) -> None:
+    def __init__(self, folder: str | Path, *, command: str | None = None, name: str = LOCK_FILE) -> None:
         self.folder = Path(folder)
-        self.path = self.folder / LOCK_FILE
+        self.path = self.folder / name  # another name: a lock of its own kind (the studio's jobs)
         self.command = command or _this_command()
         self.took_over: dict | None = None
         """the lock file's contents left by a run that died holding it (None: the folder was free)"""

@@ -73,3 +73,21 @@ def test_cancel_is_sigterm_and_a_clean_interrupt(tmp_path):
 
     job, dt = _run(run())
     assert job.state == "cancelled" and dt < 10
+
+
+def test_a_second_studio_on_the_same_workspace_is_refused_while_a_job_runs(tmp_path):
+    async def go():
+        first, second = JobManager(tmp_path), JobManager(tmp_path)
+        job = first.start("s", tmp_path, "probe", [])
+        job.argv[:] = [sys.executable, "-c", "import time; time.sleep(30)"]
+        with pytest.raises(Busy, match="another studio"):
+            second.start("s", tmp_path, "probe", ["--version"])
+        first.cancel("s")
+        while first.running("s"):
+            await asyncio.sleep(0.05)
+        again = second.start("s", tmp_path, "probe", ["--version"])  # the lock went with the job
+        while second.running("s"):
+            await asyncio.sleep(0.05)
+        return again
+
+    assert _run(go()).state == "done"

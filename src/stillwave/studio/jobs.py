@@ -7,8 +7,9 @@ code, shown in the page, never the server's. Cancel sends SIGTERM, which stillwa
 a clean interrupt (every atomic write removes its temporary file; `--resume` continues).
 
 One job per scene at a time: a second one (another tab, a second studio on the same
-workspace) is refused with :class:`Busy`. The lock is an in-process table plus an exclusive
-``flock`` on the scene's ``.studio.lock`` held for the job's life, which a second server sees too.
+workspace) is refused with :class:`Busy`. The lock is an in-process table plus the run guard's
+folder lock (_guard.FolderLock) on the scene's ``.studio.lock``, held for the job's life, which a
+second server sees too; the job's own stillwave command takes the scene's usual lock.
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ class JobManager:
         self.workspace = workspace
         self.nice = nice
         self.jobs: dict[str, Job] = {}
-        self._locks: dict[str, int] = {}
+        self._locks: dict = {}  # scene -> its held _guard.FolderLock
         self._tasks: set[asyncio.Task] = set()
         self._next = 1
 
@@ -133,20 +134,18 @@ class JobManager:
         return j if j is not None and j.state in ("starting", "running") else None
 
     def _lock(self, scene: str, d: Path) -> None:
-        import fcntl
+        from .._guard import FolderLock
+        from ..errors import FolderLocked
 
-        fd = os.open(d / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
+            self._locks[scene] = FolderLock(d, command="stillwave studio", name=LOCK_FILE).acquire()
+        except FolderLocked:
             raise Busy(f"the scene {scene!r} is busy: another studio is running a job on it") from None
-        self._locks[scene] = fd
 
     def _unlock(self, scene: str) -> None:
-        fd = self._locks.pop(scene, None)
-        if fd is not None:
-            os.close(fd)  # closing releases the flock
+        lock = self._locks.pop(scene, None)
+        if lock is not None:
+            lock.release()
 
     def start(self, scene: str, d: Path, kind: str, args: list[str], *, stage_names=(), output: str | None = None) -> Job:
         """Start ``stillwave ARGS...`` on scene ``scene`` (folder ``d``); Busy if it has a job."""
