@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 
 import importlib.resources
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,12 +30,17 @@ from .render.settings import parse_size
 from .masks import check_water
 from .scene import FIT_BEST_FILE, FIT_STATE_FILE, SCENE_FILE, SUMMARY_FILES, VIDEO_FILE, VIEWER_FILE, Scene
 
-__all__ = ["AnimateSettings", "AnimateOutput", "animate", "example_photo", "EXAMPLE", "STAGES"]
+__all__ = ["AnimateSettings", "AnimateOutput", "animate", "example_photo", "EXAMPLE", "STAGES", "BANNER", "BANNER_RE"]
 
 #: The bundled example photo (a calm lake at night, LGPL-3).
 EXAMPLE = "lake.jpg"
 #: The stages, in order, as the timings name them.
 STAGES = ("scene", "segment", "reflect", "fit", "render", "view")
+#: A stage's line in animate's progress, "[2/6] segment: finding the water": BANNER's fields are
+#: the stage's number, the count, its name and what it does; BANNER_RE reads them back (the
+#: batch's stage times and the studio's stage table do).
+BANNER = "[{index}/{count}] {name}: {what}"
+BANNER_RE = re.compile(r"^\[(\d+)/(\d+)\] (\w+): (.*)$")
 
 
 def example_photo() -> Path:
@@ -164,7 +170,7 @@ def animate(photo: str | Path, out: str | Path, settings: AnimateSettings = Anim
     times: dict[str, float] = {}
 
     def banner(name: str, what: str) -> None:
-        say(f"[{stages.index(name) + 1}/{len(stages)}] {name}: {what}")
+        say(BANNER.format(index=stages.index(name) + 1, count=len(stages), name=name, what=what))
 
     t_all = time.perf_counter()
     with run_guard(out, interrupted=f"interrupted; finished stages are kept in {out}; rerun with --resume to continue") \

@@ -6,7 +6,6 @@ gallery's thumbnails made. The same function runs in a local worker process and 
 from __future__ import annotations
 
 import os
-import re
 import socket
 import sys
 import time
@@ -18,8 +17,6 @@ __all__ = ["run_task", "limit_threads", "THREAD_VARIABLES", "new_record"]
 #: The environment variables the libraries read for their thread pools, set in each worker
 #: before it imports them (torch's OpenMP, MKL, OpenBLAS, numba).
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
-
-_BANNER = re.compile(r"^\[(\d+)/(\d+)\] (\w+):")
 
 
 def limit_threads(n: int) -> None:
@@ -57,7 +54,7 @@ def photo_stat(photo: str | Path) -> list | None:
 def run_task(task: dict) -> dict:
     """Animate one photo (``task``: photo, out, settings, threads, thumbs, record) -> its record."""
     import numpy  # noqa: F401 (the libraries below, with this process's thread limit)
-    from ..animation import animate
+    from ..animation import BANNER_RE, animate
     from ..errors import FolderLocked, Interrupted, StillwaveError
     from .._guard import set_lock_command
 
@@ -69,7 +66,7 @@ def run_task(task: dict) -> dict:
     marks: list[tuple[str, float]] = []
 
     def progress(line: str) -> None:
-        m = _BANNER.match(line)
+        m = BANNER_RE.match(line)
         if m:
             marks.append((m.group(3), time.perf_counter()))
 

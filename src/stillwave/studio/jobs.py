@@ -27,8 +27,6 @@ from pathlib import Path
 __all__ = ["Busy", "Job", "JobManager"]
 
 LOCK_FILE = ".studio.lock"
-#: `stillwave animate`'s stage banner: "[2/6] segment: finding the water"
-_BANNER = re.compile(r"^\[(\d+)/(\d+)\] (\w+): (.*)$")
 _PERCENT = re.compile(r"(\d{1,3})%\|")
 _SECONDS = re.compile(r"(\d+(?:\.\d+)?)/(\d+(?:\.\d+)?) s\b")
 _ERROR = re.compile(r"^stillwave \w+: (?:error: )?(.*)$")
@@ -76,7 +74,9 @@ class Job:
         line = line.rstrip()
         if not line.strip():
             return
-        m = _BANNER.match(line)
+        from ..animation import BANNER_RE  # lazily: the server starts without the renderer
+
+        m = BANNER_RE.match(line)
         if m and m.group(3) in self.stages:
             self._finish_stage()
             self._stage = m.group(3)
